@@ -1,0 +1,186 @@
+"""The static crawl: leg order, where the body goes for each step, and step timing.
+
+A step of leg i has two phases: a *shift*, during which all four feet stand and the body
+moves to a point inside the support triangle of the other three feet, and a *swing*, in
+which leg i lifts, travels over the terrain and touches down on its foothold.  These
+functions are pure numpy so that the planner's transition model F(s, a) and the gait
+that the robot actually executes share one definition.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from footdrake.robot.model import LEGS, p_BH
+
+# Crawl sequence: each hind leg is followed by the front leg on the same side, which keeps
+# the centre of mass inside a wide support triangle (McGhee & Frank's creeping gait).
+CRAWL_ORDER: tuple[int, ...] = (LEGS.index("LH"), LEGS.index("LF"), LEGS.index("RH"),
+                                LEGS.index("RF"))
+
+
+@dataclass
+class CrawlConfig:
+    """Parameters of the static crawl (loadable with yaml_load_typed)."""
+
+    stride: float = 0.10
+    """Nominal forward advance of a foot per step [m]."""
+    body_height: float = 0.105
+    """Body-centre height above the mean foothold height [m]."""
+    stance_width: float = 0.10
+    """Nominal lateral distance of a foot from the body's centre line [m]."""
+    shift_duration: float = 0.22
+    swing_duration: float = 0.28
+    step_clearance: float = 0.025
+    """Swing apex above the highest perceived terrain under the swing path [m]."""
+    touchdown_fraction: float = 0.35
+    """The last fraction of the swing in which the foot descends to its foothold."""
+    stability_margin: float = 0.03
+    """How far inside the support triangle the body centre stays during a swing [m]."""
+    max_body_tilt: float = 0.35
+    """Bound on the body pitch and roll that follow the terrain under the feet [rad]."""
+
+    @property
+    def step_duration(self) -> float:
+        return self.shift_duration + self.swing_duration
+
+
+def next_swing_leg(leg) -> np.ndarray | int:
+    """The leg that swings after ``leg`` in CRAWL_ORDER (vectorised)."""
+    order = np.array(CRAWL_ORDER)
+    pos = np.argsort(order)[np.asarray(leg)]
+    out = order[(pos + 1) % 4]
+    return int(out) if np.ndim(out) == 0 else out
+
+
+def rotation_z(yaw) -> np.ndarray:
+    """(..., 2, 2) planar rotation matrices."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def triangle_incenter(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Incentre and inradius of triangles tri (..., 3, 2): the point of largest margin."""
+    a = np.linalg.norm(tri[..., 1, :] - tri[..., 2, :], axis=-1)
+    b = np.linalg.norm(tri[..., 2, :] - tri[..., 0, :], axis=-1)
+    c = np.linalg.norm(tri[..., 0, :] - tri[..., 1, :], axis=-1)
+    p = a + b + c
+    center = (a[..., None] * tri[..., 0, :] + b[..., None] * tri[..., 1, :]
+              + c[..., None] * tri[..., 2, :]) / np.maximum(p, 1e-12)[..., None]
+    e1 = tri[..., 1, :] - tri[..., 0, :]
+    e2 = tri[..., 2, :] - tri[..., 0, :]
+    area = 0.5 * np.abs(e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0])
+    return center, 2 * area / np.maximum(p, 1e-12)
+
+
+def support_margin(p_xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Signed distance of points (..., 2) inside triangles (..., 3, 2): positive inside,
+    the distance to the nearest edge (the static stability margin)."""
+    e1 = tri[..., 1, :] - tri[..., 0, :]
+    e2 = tri[..., 2, :] - tri[..., 0, :]
+    orient = np.sign(e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0])
+    orient = np.where(orient == 0, 1.0, orient)
+    dists = []
+    for i in range(3):
+        a, b = tri[..., i, :], tri[..., (i + 1) % 3, :]
+        e = b - a
+        cross = e[..., 0] * (p_xy[..., 1] - a[..., 1]) - e[..., 1] * (p_xy[..., 0] - a[..., 0])
+        dists.append(orient * cross / np.maximum(np.linalg.norm(e, axis=-1), 1e-12))
+    return np.min(np.stack(dists, -1), axis=-1)
+
+
+def stance_triangle(p_WF: np.ndarray, swing_leg) -> np.ndarray:
+    """(..., 3, 2) xy of the three stance feet when ``swing_leg`` lifts (p_WF (..., 4, 3))."""
+    p_WF = np.asarray(p_WF, float)
+    swing_leg = np.broadcast_to(np.asarray(swing_leg), p_WF.shape[:-2])
+    idx = np.array([[j for j in range(4) if j != i] for i in range(4)])[swing_leg]  # (..., 3)
+    return np.take_along_axis(p_WF[..., :2], idx[..., None], axis=-2)
+
+
+def closest_point_in_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """The point of triangles tri (..., 3, 2) closest to points p (..., 2) (vectorised)."""
+    best = np.asarray(p, float).copy()
+    inside = support_margin(p, tri) >= 0
+    best_d = np.full(best.shape[:-1], np.inf)
+    for i in range(3):
+        a, b = tri[..., i, :], tri[..., (i + 1) % 3, :]
+        e = b - a
+        t = np.clip(np.sum((p - a) * e, -1) / np.maximum(np.sum(e * e, -1), 1e-12), 0, 1)
+        q = a + t[..., None] * e
+        d = np.linalg.norm(p - q, axis=-1)
+        take = d < best_d
+        best_d = np.where(take, d, best_d)
+        best = np.where((take & ~inside)[..., None], q, best)
+    return best
+
+
+def body_xy_in_support(p_WF: np.ndarray, swing_leg, margin: float) -> np.ndarray:
+    """Body xy while ``swing_leg`` swings: the centroid of the four feet, moved the least
+    distance that puts it ``margin`` inside the other three feet's support triangle.
+
+    The triangle shrunk by ``margin`` is the original scaled about its incentre by
+    (r - margin) / r; when the inradius r is below the margin the incentre is used.
+    """
+    tri = stance_triangle(p_WF, swing_leg)
+    center, r = triangle_incenter(tri)
+    scale = np.clip((r - margin) / np.maximum(r, 1e-9), 0.0, 1.0)
+    shrunk = center[..., None, :] + scale[..., None, None] * (tri - center[..., None, :])
+    return closest_point_in_triangle(np.asarray(p_WF, float)[..., :2].mean(-2), shrunk)
+
+
+def body_pose_for_step(p_WF: np.ndarray, swing_leg, yaw, cfg: CrawlConfig):
+    """Where the gait puts the body while ``swing_leg`` swings (vectorised).
+
+    The body's xy comes from body_xy_in_support (centroid of the feet, kept
+    ``stability_margin`` inside the support triangle), its height is ``body_height`` above
+    the mean foothold height, its pitch and roll follow the front-hind and left-right height
+    differences of the feet (bounded by ``max_body_tilt``), its yaw is the walking heading.
+
+    Returns (p_WB (..., 3), rpy_WB (..., 3)).
+    """
+    p_WF = np.asarray(p_WF, float)
+    xy = body_xy_in_support(p_WF, swing_leg, cfg.stability_margin)
+    z = p_WF[..., 2].mean(axis=-1) + cfg.body_height
+    front = p_WF[..., :2, 2].mean(-1)
+    hind = p_WF[..., 2:, 2].mean(-1)
+    left = p_WF[..., [0, 2], 2].mean(-1)
+    right = p_WF[..., [1, 3], 2].mean(-1)
+    length = 2 * p_BH[0, 0]
+    width = 2 * cfg.stance_width
+    pitch = np.clip(-np.arctan2(front - hind, length), -cfg.max_body_tilt, cfg.max_body_tilt)
+    roll = np.clip(np.arctan2(left - right, width), -cfg.max_body_tilt, cfg.max_body_tilt)
+    yaw = np.broadcast_to(np.asarray(yaw, float), z.shape)
+    return np.concatenate([xy, z[..., None]], -1), np.stack([roll, pitch, yaw], -1)
+
+
+def nominal_foothold_xy(p_WF: np.ndarray, yaw, leg, cfg: CrawlConfig) -> np.ndarray:
+    """Nominal xy of ``leg``'s next foothold (vectorised over leading dimensions).
+
+    Relative to the centroid c of the four feet before the step, a foot lands at its hip's
+    offset plus 5/8 of a stride ahead.  In a steady crawl the centroid advances a quarter
+    stride per step, so every foot then stays within +-3/8 stride of its hip.
+    """
+    leg = np.asarray(leg)
+    p_B = np.stack([p_BH[leg, 0] + 0.625 * cfg.stride,
+                    np.sign(p_BH[leg, 1]) * cfg.stance_width], -1)
+    R = rotation_z(np.asarray(yaw, float))
+    c = np.asarray(p_WF, float)[..., :2].mean(-2)
+    return c + np.einsum("...ij,...j->...i", R, p_B)
+
+
+def standing_feet_xy(p_WB_xy: np.ndarray, yaw: float, cfg: CrawlConfig) -> np.ndarray:
+    """(4, 2) xy of the feet in the standing pose: under the hips at ``stance_width``.
+
+    Each foot starts at the offset it has in a steady crawl just before the first swing
+    leg lifts, so the first steps are ordinary steps.
+    """
+    # Steady-state offsets relative to the centroid (see nominal_foothold_xy): the leg
+    # that swings k-th from now was placed 4 - k steps ago.
+    phase = {leg: k for k, leg in enumerate(CRAWL_ORDER)}
+    offs = np.array([[p_BH[i, 0] + cfg.stride * (0.625 - 0.25 * (4 - phase[i])) + 0.0,
+                      np.sign(p_BH[i, 1]) * cfg.stance_width] for i in range(4)])
+    offs[:, 0] -= offs[:, 0].mean()
+    R = rotation_z(yaw)
+    return np.asarray(p_WB_xy, float)[:2] + offs @ R.T

@@ -1,0 +1,64 @@
+"""Atomic file writes and JSON reads that report bad files as InputError."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from footdrake.errors import InputError
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Writes ``data`` to ``path`` via a temporary file in the same folder, then renames.
+
+    A crash or a failed command never leaves a half-written file behind.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Writes text atomically (see atomic_write_bytes)."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
+    """Writes JSON atomically, indented, with a trailing newline."""
+    atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+def load_json(path: str | os.PathLike) -> Any:
+    """Reads a JSON file; a missing or unparsable file is an InputError naming it."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    except FileNotFoundError:
+        raise InputError(str(path), "file", "no such file") from None
+    except IsADirectoryError:
+        raise InputError(str(path), "file", "is a directory") from None
+    except UnicodeDecodeError:
+        raise InputError(str(path), "file", "not UTF-8 text") from None
+    except json.JSONDecodeError as e:
+        raise InputError(str(path), f"line {e.lineno}", f"invalid JSON: {e.msg}") from None
+
+
+def check_format(source: str, obj: Any, expected: str) -> dict:
+    """Checks that a loaded JSON document is an object carrying the expected format tag."""
+    if not isinstance(obj, dict):
+        raise InputError(source, "(top level)", "expected a JSON object")
+    fmt = obj.get("format")
+    if fmt != expected:
+        raise InputError(source, "format", f"expected {expected!r}, got {fmt!r}")
+    return obj

@@ -1,0 +1,65 @@
+"""The planning state s of section III.A: the four feet, the body pose, the swing leg.
+
+``RobotState`` is one state; ``StateBatch`` holds n states as stacked arrays so that
+features, rewards and the value function are evaluated for all candidates at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, eq=False)
+class RobotState:
+    """One planning state.
+
+    Attributes:
+      p_WF: (4, 3) foothold positions (on the terrain surface), legs LF RF LH RH.
+      p_WB: (3,) body-centre position (the body's origin is its centre of mass).
+      rpy_WB: (3,) body roll, pitch, yaw.
+      swing_leg: index (into LEGS) of the leg that moves next.
+    """
+
+    p_WF: np.ndarray
+    p_WB: np.ndarray
+    rpy_WB: np.ndarray
+    swing_leg: int
+
+    def as_batch(self) -> StateBatch:
+        return StateBatch(self.p_WF[None], self.p_WB[None], self.rpy_WB[None],
+                          np.array([self.swing_leg]), np.array([self.swing_leg]))
+
+    def to_dict(self) -> dict:
+        return {"p_WF": self.p_WF.tolist(), "p_WB": self.p_WB.tolist(),
+                "rpy_WB": self.rpy_WB.tolist(), "swing_leg": int(self.swing_leg)}
+
+    @staticmethod
+    def from_dict(d: dict) -> RobotState:
+        return RobotState(np.asarray(d["p_WF"], float).reshape(4, 3),
+                          np.asarray(d["p_WB"], float).reshape(3),
+                          np.asarray(d["rpy_WB"], float).reshape(3), int(d["swing_leg"]))
+
+
+@dataclass(frozen=True, eq=False)
+class StateBatch:
+    """n planning states as arrays: p_WF (n, 4, 3), p_WB (n, 3), rpy_WB (n, 3),
+    swing_leg (n,) the leg that moves next, moved_leg (n,) the leg placed last."""
+
+    p_WF: np.ndarray
+    p_WB: np.ndarray
+    rpy_WB: np.ndarray
+    swing_leg: np.ndarray
+    moved_leg: np.ndarray
+
+    def __len__(self) -> int:
+        return self.p_WF.shape[0]
+
+    def __getitem__(self, i: int) -> RobotState:
+        return RobotState(self.p_WF[i], self.p_WB[i], self.rpy_WB[i], int(self.swing_leg[i]))
+
+    @property
+    def p_WF_moved(self) -> np.ndarray:
+        """(n, 3) the foothold of the leg placed last (where templates are evaluated)."""
+        return self.p_WF[np.arange(len(self)), self.moved_leg]

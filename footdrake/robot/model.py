@@ -1,0 +1,95 @@
+"""The quadruped's model file and its kinematic constants (mirroring models/quadruped.urdf).
+
+Monogram notation as in Drake: ``p_BH`` is the position of a hip H in the body frame B,
+``p_WF`` a foot F in the world W.  Legs are always ordered ``LF RF LH RH``.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+LEGS: tuple[str, ...] = ("LF", "RF", "LH", "RH")
+JOINTS_PER_LEG: tuple[str, ...] = ("hip_roll", "hip_pitch", "knee")
+JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{j}" for leg in LEGS for j in JOINTS_PER_LEG)
+FOOT_FRAMES: tuple[str, ...] = tuple(f"{leg}_foot" for leg in LEGS)
+BODY_NAME = "body"
+MODEL_NAME = "quadruped"
+
+# Geometry (metres), as in the URDF.
+BODY_SIZE = np.array([0.30, 0.18, 0.04])
+THIGH_LENGTH = 0.065
+SHANK_LENGTH = 0.065
+FOOT_RADIUS = 0.01
+# Hip (roll and pitch axes intersect) in the body frame, rows in LEGS order.
+p_BH = np.array([[0.12, 0.09, 0.0], [0.12, -0.09, 0.0], [-0.12, 0.09, 0.0], [-0.12, -0.09, 0.0]])
+IS_FRONT = np.array([True, True, False, False])
+# Knee bend direction: front knees bend negative (knee behind the hip-foot line),
+# hind knees positive, so both pairs of knees point toward the body centre.
+KNEE_SIGN = np.where(IS_FRONT, -1.0, 1.0)
+
+# Table 1 of the paper: (lower, upper) for hip roll, hip pitch, knee.
+FRONT_LIMITS = np.array([[-0.6, 0.6], [-3.5, 2.4], [-3.1, 1.0]])
+HIND_LIMITS = np.array([[-0.6, 0.6], [-2.4, 3.5], [-1.0, 3.1]])
+JOINT_LIMITS = np.stack([FRONT_LIMITS if f else HIND_LIMITS for f in IS_FRONT])  # (4, 3, 2)
+
+BODY_MASS = 1.8
+TOTAL_MASS = 2.7
+
+
+def urdf_path() -> Path:
+    """Path of models/quadruped.urdf, from a checkout or an installed wheel."""
+    return Path(str(resources.files("footdrake.models").joinpath("quadruped.urdf")))
+
+
+def leg_forward_kinematics(q_leg: np.ndarray) -> np.ndarray:
+    """Foot centre relative to its hip, in the body frame, for joint angles (..., 3)."""
+    q_leg = np.asarray(q_leg, dtype=float)
+    phi, t1, t2 = q_leg[..., 0], q_leg[..., 1], q_leg[..., 2]
+    vx = -THIGH_LENGTH * np.sin(t1) - SHANK_LENGTH * np.sin(t1 + t2)
+    vz = -THIGH_LENGTH * np.cos(t1) - SHANK_LENGTH * np.cos(t1 + t2)
+    return np.stack([vx, -np.sin(phi) * vz, np.cos(phi) * vz], axis=-1)
+
+
+def leg_inverse_kinematics(p_HF: np.ndarray, knee_sign: np.ndarray | float):
+    """Closed-form 3-DoF leg IK: the test oracle and initial guess for Drake IK.
+
+    Args:
+      p_HF: (..., 3) foot centre relative to the hip, in the body frame.
+      knee_sign: -1 for front legs, +1 for hind legs (broadcast against p_HF[..., 0]).
+
+    Returns:
+      (q, ok): joint angles (..., 3) and whether the point is within reach and the
+      angles within Table 1's limits.  Out-of-reach points are clipped to full extension.
+    """
+    p = np.asarray(p_HF, dtype=float)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    phi = np.arctan2(y, -z)
+    r = np.hypot(y, z)
+    d2 = x * x + r * r
+    c2 = (d2 - THIGH_LENGTH**2 - SHANK_LENGTH**2) / (2 * THIGH_LENGTH * SHANK_LENGTH)
+    in_reach = (c2 <= 1.0) & (c2 >= -1.0) & (z < 0)
+    t2 = np.asarray(knee_sign) * np.arccos(np.clip(c2, -1.0, 1.0))
+    t1 = np.arctan2(-x, r) - np.arctan2(SHANK_LENGTH * np.sin(t2), THIGH_LENGTH + SHANK_LENGTH * np.cos(t2))
+    q = np.stack([phi, t1, t2], axis=-1)
+    return q, in_reach
+
+
+def legs_inverse_kinematics(p_BF: np.ndarray, limits_margin: float = 0.0):
+    """Closed-form IK for feet given in the body frame.
+
+    Args:
+      p_BF: (..., 4, 3) foot centres in the body frame, legs in LEGS order.
+      limits_margin: how far inside Table 1's limits a solution must be to count as ok.
+
+    Returns:
+      (q, ok): q (..., 4, 3) joint angles; ok (..., 4) reachable and within limits.
+    """
+    p_HF = np.asarray(p_BF, dtype=float) - p_BH
+    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN)
+    lo = JOINT_LIMITS[..., 0] + limits_margin
+    hi = JOINT_LIMITS[..., 1] - limits_margin
+    ok = ok & np.all((q >= lo) & (q <= hi), axis=-1)
+    return q, ok

@@ -1,0 +1,83 @@
+"""The perceived terrain: a regular height grid, all that a planner may know of the world.
+
+This is the narrow seam between perception and planning (as towr's HeightMap): planners,
+features and templates query heights through it and never see the Terrain's boxes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from footdrake.terrain.terrain import Terrain
+
+
+@dataclass(frozen=True, eq=False)
+class HeightMap:
+    """Heights on a grid: ``heights[iy, ix]`` is the height of the cell centred at
+    ``origin + (ix, iy) * resolution``.  Outside the grid the height is 0 (the ground)."""
+
+    origin: np.ndarray  # (2,) world xy of the centre of cell (0, 0)
+    resolution: float
+    heights: np.ndarray  # (ny, nx)
+
+    @staticmethod
+    def from_terrain(
+        terrain: Terrain,
+        resolution: float = 0.01,
+        noise_std: float = 0.0,
+        seed: int | None = None,
+        margin: float = 0.4,
+    ) -> HeightMap:
+        """Samples a terrain on a grid (cell centres), with optional Gaussian height noise.
+
+        The noise models perception error; it is drawn from ``numpy.random.default_rng(seed)``
+        so the same seed gives the same map.
+        """
+        lo, hi = terrain.bounds_xy(margin)
+        nx = int(np.ceil((hi[0] - lo[0]) / resolution)) + 1
+        ny = int(np.ceil((hi[1] - lo[1]) / resolution)) + 1
+        xs = lo[0] + resolution * np.arange(nx)
+        ys = lo[1] + resolution * np.arange(ny)
+        X, Y = np.meshgrid(xs, ys)
+        h = terrain.height_at(np.stack([X, Y], axis=-1))
+        if noise_std > 0:
+            h = h + np.random.default_rng(seed).normal(0.0, noise_std, size=h.shape)
+        h.setflags(write=False)
+        return HeightMap(origin=np.array(lo, float), resolution=float(resolution), heights=h)
+
+    def height_at(self, xy: np.ndarray) -> np.ndarray:
+        """Height at points ``xy`` (..., 2), from the nearest cell (keeps step edges sharp)."""
+        xy = np.asarray(xy, dtype=float)
+        ij = np.rint((xy - self.origin) / self.resolution).astype(np.int64)
+        ny, nx = self.heights.shape
+        ix, iy = ij[..., 0], ij[..., 1]
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        out = self.heights[np.clip(iy, 0, ny - 1), np.clip(ix, 0, nx - 1)]
+        return np.where(inside, out, 0.0)
+
+    def patch(self, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
+        """Heights on an n x n grid of side ``size`` centred at each of ``center_xy`` (..., 2).
+
+        Returns (..., n, n), rows along y, columns along x.
+        """
+        offs = (np.arange(n) - (n - 1) / 2) * (size / max(n - 1, 1))
+        OX, OY = np.meshgrid(offs, offs)
+        pts = np.asarray(center_xy, float)[..., None, None, :] + np.stack([OX, OY], axis=-1)
+        return self.height_at(pts)
+
+    def max_along_segments(self, a_xy: np.ndarray, b_xy: np.ndarray, half_width: float,
+                           samples: int = 16) -> np.ndarray:
+        """Highest height within ``half_width`` of each segment a -> b (a, b: (..., 2))."""
+        a = np.asarray(a_xy, float)
+        b = np.asarray(b_xy, float)
+        s = np.linspace(0.0, 1.0, samples)
+        pts = a[..., None, :] + s[:, None] * (b - a)[..., None, :]  # (..., samples, 2)
+        d = b - a
+        n = np.linalg.norm(d, axis=-1, keepdims=True)
+        perp = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.maximum(n, 1e-9)
+        best = self.height_at(pts).max(axis=-1)
+        for w in (-half_width, half_width):
+            best = np.maximum(best, self.height_at(pts + w * perp[..., None, :]).max(axis=-1))
+        return best
