@@ -81,3 +81,15 @@ class HeightMap:
         for w in (-half_width, half_width):
             best = np.maximum(best, self.height_at(pts + w * perp[..., None, :]).max(axis=-1))
         return best
+
+
+@dataclass
+class PerceptionConfig:
+    """How the robot perceives terrain: grid resolution and Gaussian height noise."""
+
+    resolution: float = 0.01
+    noise_std: float = 0.002
+
+    def perceive(self, terrain: Terrain, seed: int | None) -> HeightMap:
+        """The perceived height map of ``terrain`` for a run's ``seed``."""
+        return HeightMap.from_terrain(terrain, self.resolution, self.noise_std, seed)

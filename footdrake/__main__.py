@@ -1,0 +1,5 @@
+import sys
+
+from footdrake.cli import main
+
+sys.exit(main())

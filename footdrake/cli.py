@@ -1,0 +1,152 @@
+"""The ``footdrake`` command line (DESIGN.md section 3).
+
+Each sub-command is a thin function in the module that owns its concept; this file only
+parses arguments and turns InputError into one line on stderr with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from footdrake.errors import InputError
+
+POLICIES = ("nominal", "ranking", "lee2006", "proposed", "expert")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with DESIGN.md's one-line error format and exit status 2."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        sys.stderr.write(f"footdrake: error: {self.prog}: usage: {message}\n")
+        sys.exit(2)
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not v > 0 or v != v or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number: {text!r}")
+    return v
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0: {text!r}")
+    return v
+
+
+def _positive_int(text: str) -> int:
+    v = _nonneg_int(text)
+    if v == 0:
+        raise argparse.ArgumentTypeError(f"must be >= 1: {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="footdrake", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    w = sub.add_parser("walk", help="walk one terrain with one policy in simulation")
+    w.add_argument("--terrain", default="terrain1", help="built-in terrain name or terrain file")
+    w.add_argument("--policy", default="proposed", choices=POLICIES)
+    w.add_argument("--model", default=None, help="model file (default: the bundled model)")
+    w.add_argument("--seed", type=_nonneg_int, default=0)
+    w.add_argument("--html", default=None, help="save a Meshcat recording as self-contained HTML")
+    w.add_argument("--json", default=None, help="write the run's metrics as JSON")
+    w.add_argument("--max-sim-time", type=_positive_float, default=None,
+                   help="simulated seconds before giving up (default: from the terrain length)")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    t = sub.add_parser("terrain", help="list, export or show terrains")
+    tsub = t.add_subparsers(dest="terrain_command", required=True, parser_class=_Parser)
+    tsub.add_parser("list", help="list the built-in terrains")
+    te = tsub.add_parser("export", help="write a built-in terrain as a terrain file")
+    te.add_argument("name")
+    te.add_argument("--out", required=True)
+    ts = tsub.add_parser("show", help="render a terrain (and the standing robot) to HTML")
+    ts.add_argument("name", help="built-in terrain name or terrain file")
+    ts.add_argument("--html", required=True)
+
+    d = sub.add_parser("demonstrate", help="collect expert demonstrations")
+    d.add_argument("--expert", required=True, choices=("oracle", "interactive"))
+    d.add_argument("--terrains", nargs="+", default=None,
+                   help="training terrains (names or files; default: the built-in training set)")
+    d.add_argument("--count", type=_positive_int, default=29)
+    d.add_argument("--seed", type=_nonneg_int, default=0)
+    d.add_argument("--out", required=True)
+
+    tr = sub.add_parser("train", help="learn templates, ranking and value functions")
+    tr.add_argument("--demos", required=True)
+    tr.add_argument("--out", required=True)
+
+    e = sub.add_parser("evaluate", help="policies x terrains x runs, with tables and figures")
+    e.add_argument("--model", default=None)
+    e.add_argument("--terrains", nargs="+", default=["terrain1", "terrain2", "terrain3", "terrain4"])
+    e.add_argument("--policies", nargs="+", default=["proposed", "lee2006"], choices=POLICIES)
+    e.add_argument("--runs", type=_positive_int, default=10)
+    e.add_argument("--seed", type=_nonneg_int, default=0, help="run k uses seed SEED + k")
+    e.add_argument("--jobs", type=_positive_int, default=1)
+    e.add_argument("--html-dir", default=None)
+    e.add_argument("--max-sim-time", type=_positive_float, default=None)
+    e.add_argument("--out", required=True)
+    e.add_argument("--no-progress", action="store_true")
+
+    r = sub.add_parser("reproduce", help="the paper's whole protocol: demos, train, evaluate")
+    r.add_argument("--out", required=True)
+    r.add_argument("--jobs", type=_positive_int, default=2)
+    r.add_argument("--runs", type=_positive_int, default=10)
+    r.add_argument("--no-progress", action="store_true")
+
+    b = sub.add_parser("bench", help="speed figures")
+    b.add_argument("--json", default=None)
+    b.add_argument("--quick", action="store_true")
+    return p
+
+
+def _dispatch(args) -> int:
+    if args.command == "walk":
+        from footdrake.sim.commands import run_walk_command
+        return run_walk_command(args)
+    if args.command == "terrain":
+        from footdrake.terrain.commands import run_terrain_command
+        return run_terrain_command(args)
+    if args.command == "demonstrate":
+        from footdrake.experts.commands import run_demonstrate_command
+        return run_demonstrate_command(args)
+    if args.command == "train":
+        from footdrake.learning.commands import run_train_command
+        return run_train_command(args)
+    if args.command == "evaluate":
+        from footdrake.experiment.commands import run_evaluate_command
+        return run_evaluate_command(args)
+    if args.command == "reproduce":
+        from footdrake.experiment.commands import run_reproduce_command
+        return run_reproduce_command(args)
+    if args.command == "bench":
+        from footdrake.bench import run_bench_command
+        return run_bench_command(args)
+    raise AssertionError(args.command)
+
+
+def main(argv=None) -> int:
+    """Entry point of the console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(_dispatch(args) or 0)
+    except InputError as e:
+        sys.stderr.write(f"footdrake: error: {e}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("footdrake: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
