@@ -1,0 +1,105 @@
+"""``footdrake evaluate`` and ``footdrake reproduce`` (DESIGN.md sections 3-4)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from footdrake.experiment.evaluate import OUTPUT_FILES, TEST_TERRAINS, evaluate
+
+# The paper's protocol (section IV.B-C, DESIGN.md section 4).
+REPRODUCE_DEMONSTRATIONS = 29
+REPRODUCE_DEMO_SEED = 0
+REPRODUCE_POLICIES = ("proposed", "lee2006", "ranking", "expert", "nominal")
+REPRODUCE_EVAL_SEED = 0
+
+
+def run_evaluate_command(args) -> int:
+    """``footdrake evaluate``: runs the grid into ``--out`` and prints the tables."""
+    summary = evaluate(
+        model=args.model,
+        terrains=args.terrains,
+        policies=args.policies,
+        runs=args.runs,
+        seed=args.seed,
+        jobs=args.jobs,
+        html_dir=args.html_dir,
+        out_dir=args.out,
+        max_sim_time=args.max_sim_time,
+        progress=not args.no_progress,
+    )
+    out = Path(args.out)
+    print((out / "tables.md").read_text(encoding="utf-8"), end="")
+    n = len(summary["rows"]) * summary["config"]["runs"]
+    print(f"{n} runs; wrote {', '.join(str(out / f) for f in OUTPUT_FILES)} "
+          f"and {out / 'runs'}/")
+    return 0
+
+
+def _stage(number: int, total: int, text: str) -> float:
+    print(f"[{number}/{total}] {text} ...", flush=True)
+    return time.perf_counter()
+
+
+def _done(t0: float, what: str) -> None:
+    print(f"      {what} in {time.perf_counter() - t0:.1f} s", flush=True)
+
+
+def run_reproduce_command(args) -> int:
+    """``footdrake reproduce``: the paper's whole protocol into ``--out``.
+
+    1. 29 oracle demonstrations on the training terrains (never terrain1-4) -> demos.json;
+    2. training (templates, ranking, value functions) -> model.json;
+    3. evaluation of proposed, lee2006, ranking, expert and nominal on terrain1-4,
+       ``--runs`` runs each (run k uses seed k), with ``--jobs`` workers.
+
+    A rerun with the same ``--out`` reuses demos.json and model.json if present and
+    resumes the evaluation (see ``evaluate``).
+    """
+    from footdrake.experts.io import load_demos, save_demos
+    from footdrake.experts.oracle import collect_oracle_demonstrations
+    from footdrake.learning.model import TrainConfig, load_model, save_model, train
+    from footdrake.terrain.builtin import resolve_terrain, training_terrain_names
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    demos_path, model_path = out / "demos.json", out / "model.json"
+    progress = not args.no_progress
+    t_start = time.perf_counter()
+
+    names = list(training_terrain_names())
+    if demos_path.exists():
+        t0 = _stage(1, 3, f"demonstrations: reusing {demos_path}")
+        demos = load_demos(demos_path)
+        _done(t0, f"{len(demos)} demonstrations loaded")
+    else:
+        t0 = _stage(1, 3, f"demonstrations: {REPRODUCE_DEMONSTRATIONS} oracle choices on "
+                          f"the training terrains {', '.join(names)}")
+        demos = collect_oracle_demonstrations(
+            [resolve_terrain(n) for n in names], count=REPRODUCE_DEMONSTRATIONS,
+            seed=REPRODUCE_DEMO_SEED)
+        save_demos(demos, demos_path)
+        _done(t0, f"{len(demos)} demonstrations -> {demos_path}")
+
+    if model_path.exists():
+        t0 = _stage(2, 3, f"training: reusing {model_path}")
+        load_model(model_path)  # fails now, not in every worker, if the file is bad
+        _done(t0, "model loaded")
+    else:
+        t0 = _stage(2, 3, "training: templates, ranking (eq. 6) and value functions (eq. 7)")
+        save_model(train(demos, TrainConfig()), model_path)
+        _done(t0, f"model -> {model_path}")
+
+    t0 = _stage(3, 3, f"evaluation: {', '.join(REPRODUCE_POLICIES)} on "
+                      f"{', '.join(TEST_TERRAINS)}, {args.runs} runs each, "
+                      f"{args.jobs} job(s)")
+    evaluate(model=str(model_path), terrains=TEST_TERRAINS, policies=REPRODUCE_POLICIES,
+             runs=args.runs, seed=REPRODUCE_EVAL_SEED, jobs=args.jobs, html_dir=None,
+             out_dir=out, max_sim_time=None, progress=progress)
+    _done(t0, f"{len(TEST_TERRAINS) * len(REPRODUCE_POLICIES) * args.runs} runs")
+
+    print((out / "tables.md").read_text(encoding="utf-8"), end="")
+    print(f"wrote {demos_path}, {model_path}, "
+          f"{', '.join(str(out / f) for f in OUTPUT_FILES)} and {out / 'runs'}/")
+    print(f"reproduce: wall time {time.perf_counter() - t_start:.1f} s")
+    return 0

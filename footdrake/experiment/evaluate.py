@@ -1,0 +1,404 @@
+"""The paper's evaluation (section IV.C, DESIGN.md section 4): policies x terrains x runs.
+
+Run k of a (terrain, policy) pair uses seed ``seed + k``.  Runs go to parallel workers
+(joblib); each worker takes plain arguments and builds its own Drake diagram through
+``footdrake.sim.walk.run_walk``, because pydrake objects do not pickle.  Every finished
+run is saved at once as its own record file ``OUT/runs/<terrain>__<policy>__seed<k>.json``
+so an interrupted evaluation loses nothing, and a rerun with the same ``--out`` only runs
+what is missing.  Records made under another configuration (model file, max_sim_time,
+terrain file contents, footdrake version) are refused rather than mixed in.
+
+Outputs in OUT (DESIGN.md section 3, ``evaluate --out DIR``): runs.csv, runs.json,
+summary.json, tables.md, collisions.png, falls.png.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import footdrake
+from footdrake.errors import InputError
+from footdrake.experiment.summary import (
+    RECORD_KEYS,
+    plot_counts,
+    summarize,
+    tables_markdown,
+    write_runs_csv,
+)
+from footdrake.io import atomic_write_json, atomic_write_text, check_format, load_json
+
+RUN_FORMAT = "footdrake-run/1"
+SUMMARY_FORMAT = "footdrake-evaluate/1"
+
+POLICIES = ("nominal", "ranking", "lee2006", "proposed", "expert")
+TEST_TERRAINS = ("terrain1", "terrain2", "terrain3", "terrain4")
+
+# The fields of a run's configuration that must agree between a recorded run and a
+# rerun for the recorded result to be reused.
+_CHECKED_CONFIG = ("model_sha256", "max_sim_time", "terrain_sha256", "footdrake_version")
+
+OUTPUT_FILES = ("runs.csv", "runs.json", "summary.json", "tables.md", "collisions.png",
+                "falls.png")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the grid.
+
+    Attributes:
+      terrain: the terrain as given (built-in name or terrain file path).
+      label: the terrain's name in file names (the built-in name or the file's stem).
+      policy: one of POLICIES.
+      seed: the run's seed (``seed + k`` for run k).
+    """
+
+    terrain: str
+    label: str
+    policy: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        """File stem shared by the run's record file and its recording."""
+        return f"{self.label}__{self.policy}__seed{self.seed}"
+
+
+def is_terrain_file(spec: str) -> bool:
+    """Whether a --terrains entry names a terrain file (an existing file or a name ending
+    in .json) rather than a built-in terrain (the rule of ``resolve_terrain``)."""
+    return os.path.isfile(spec) or spec.lower().endswith(".json")
+
+
+def terrain_label(spec: str) -> str:
+    """The terrain's name in file names: a built-in name as is, a file by its stem, with
+    anything but letters, digits, '.', '-' and '_' replaced by '_'."""
+    base = Path(spec).stem if is_terrain_file(spec) else spec
+    return re.sub(r"[^A-Za-z0-9._-]", "_", base) or "terrain"
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _bundled_model_path() -> str | None:
+    """The model file shipped with the package, if there is one."""
+    try:
+        from footdrake.learning import model as learning_model
+    except ImportError:
+        learning_model = None
+    for name in ("default_model_path", "bundled_model_path"):
+        fn = getattr(learning_model, name, None)
+        if callable(fn):
+            p = fn()
+            return str(p) if p is not None and os.path.isfile(p) else None
+    from importlib import resources
+
+    p = resources.files("footdrake.data") / "model.json"
+    return str(p) if p.is_file() else None
+
+
+def resolve_model(model: str | None) -> tuple[str | None, str | None]:
+    """(path to pass to the workers, its SHA-256), for ``--model`` or the bundled model.
+
+    A missing ``--model`` file is an InputError.  Without ``--model`` and without a bundled
+    model both are None (policies that need a model then fail in the simulator).
+    """
+    if model is None:
+        path = _bundled_model_path()
+    else:
+        if not os.path.isfile(model):
+            raise InputError("--model", str(model), "no such file")
+        path = str(model)
+    return path, (file_sha256(path) if path is not None else None)
+
+
+def plan_runs(terrains: Sequence[str], policies: Sequence[str], runs: int,
+              seed: int) -> list[RunSpec]:
+    """The grid in its canonical order: terrain, then policy (as given), then seed.
+
+    Raises InputError for an unknown or repeated policy, a repeated terrain, two terrains
+    with the same file-name label, or non-positive counts.
+    """
+    if not terrains:
+        raise InputError("--terrains", "(value)", "at least one terrain is needed")
+    if not policies:
+        raise InputError("--policies", "(value)", "at least one policy is needed")
+    if int(runs) < 1:
+        raise InputError("--runs", str(runs), "must be >= 1")
+    if int(seed) < 0:
+        raise InputError("--seed", str(seed), "must be >= 0")
+    for p in policies:
+        if p not in POLICIES:
+            raise InputError("--policies", str(p), f"unknown policy (one of {', '.join(POLICIES)})")
+    for what, values in (("--policies", policies), ("--terrains", terrains)):
+        if len(set(values)) != len(values):
+            dup = next(v for v in values if list(values).count(v) > 1)
+            raise InputError(what, str(dup), "given more than once")
+    labels: dict[str, str] = {}
+    for t in terrains:
+        lab = terrain_label(t)
+        if lab in labels:
+            raise InputError("--terrains", str(t),
+                             f"same file name {lab!r} as {labels[lab]!r}; rename one")
+        labels[lab] = t
+    return [RunSpec(t, terrain_label(t), p, int(seed) + k)
+            for t in terrains for p in policies for k in range(int(runs))]
+
+
+def _validate_terrains(terrains: Sequence[str]) -> dict[str, str | None]:
+    """Fails fast on bad terrains (before any worker starts); returns the SHA-256 of each
+    terrain file (None for built-in terrains)."""
+    try:
+        from footdrake.terrain.builtin import resolve_terrain
+    except ImportError:  # terrain registry not available: the workers will report
+        resolve_terrain = None
+    hashes: dict[str, str | None] = {}
+    for t in terrains:
+        if is_terrain_file(t):
+            if not os.path.isfile(t):
+                raise InputError(str(t), "file", "no such file")
+            hashes[t] = file_sha256(t)
+        else:
+            hashes[t] = None
+        if resolve_terrain is not None:
+            resolve_terrain(t, "--terrains")  # raises InputError naming the terrain or file
+    return hashes
+
+
+def run_one(terrain: str, policy: str, model: str | None, seed: int,
+            max_sim_time: float | None, html: str | None) -> dict:
+    """One simulated run in the current process (the parallel worker's body).
+
+    Takes plain arguments only: the worker builds its own diagram.
+    """
+    from footdrake.sim.walk import WalkConfig, run_walk
+
+    return run_walk(WalkConfig(terrain=terrain, policy=policy, model=model, seed=int(seed),
+                               max_sim_time=max_sim_time, html=html, progress=False))
+
+
+def _worker(index: int, kwargs: dict) -> tuple[int, dict]:
+    return index, run_one(**kwargs)
+
+
+def _record_problem(record, spec: RunSpec) -> str | None:
+    """What is wrong with a run record for ``spec``, or None."""
+    if not isinstance(record, dict):
+        return f"expected a JSON object, got {type(record).__name__}"
+    keys = set(record)
+    if keys != set(RECORD_KEYS):
+        missing = sorted(set(RECORD_KEYS) - keys)
+        extra = sorted(keys - set(RECORD_KEYS))
+        return (f"keys differ from DESIGN.md's walk --json (missing {missing}, "
+                f"unexpected {extra})")
+    if record["policy"] != spec.policy or record["seed"] != spec.seed:
+        return (f"is policy {record['policy']!r} seed {record['seed']!r}, expected "
+                f"{spec.policy!r} seed {spec.seed}")
+    return None
+
+
+def _plain(value):
+    """A numpy scalar as the Python number it holds (for JSON); other values as is."""
+    item = getattr(value, "item", None)
+    return item() if callable(item) and getattr(value, "shape", None) == () else value
+
+
+def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> dict:
+    """Loads a recorded run; refuses one made under another configuration."""
+    src = str(path)
+    doc = check_format(src, load_json(path), RUN_FORMAT)
+    cfg = doc.get("config")
+    if not isinstance(cfg, dict):
+        raise InputError(src, "config", "missing or not an object")
+    if (cfg.get("terrain"), cfg.get("policy"), cfg.get("seed")) != (
+            spec.terrain, spec.policy, spec.seed):
+        raise InputError(src, "config", f"records terrain {cfg.get('terrain')!r} policy "
+                         f"{cfg.get('policy')!r} seed {cfg.get('seed')!r}, not "
+                         f"{spec.terrain!r} {spec.policy!r} {spec.seed}")
+    for key in _CHECKED_CONFIG:
+        if cfg.get(key) != run_config[key]:
+            raise InputError(src, f"config.{key}",
+                             f"recorded {cfg.get(key)!r} but this evaluation has "
+                             f"{run_config[key]!r}; use another --out or delete {runs_dir}")
+    record = doc.get("record")
+    problem = _record_problem(record, spec)
+    if problem is not None:
+        raise InputError(src, "record", problem)
+    return {k: record[k] for k in RECORD_KEYS}
+
+
+def evaluate(
+    model: str | None = None,
+    terrains: Sequence[str] = TEST_TERRAINS,
+    policies: Sequence[str] = ("proposed", "lee2006"),
+    runs: int = 10,
+    seed: int = 0,
+    jobs: int = 1,
+    html_dir: str | os.PathLike | None = None,
+    out_dir: str | os.PathLike | None = None,
+    max_sim_time: float | None = None,
+    progress: bool = False,
+) -> dict:
+    """Runs policies x terrains x runs (resuming what ``out_dir`` already holds) and
+    writes the outputs of ``evaluate --out`` (DESIGN.md section 3).
+
+    Args:
+      model: model file for the learned policies; None = the bundled model.
+      terrains: built-in terrain names or terrain files (rows of the tables).
+      policies: policies to compare (columns of the tables).
+      runs: runs per (terrain, policy); run k uses seed ``seed + k``.
+      jobs: parallel worker processes (1 = in this process).
+      html_dir: if given, one Meshcat recording per run, ``<record name>.html``.
+      out_dir: output folder (required).
+      max_sim_time: simulated seconds per run; None = derived from the terrain length.
+      progress: show a progress bar over runs (stderr).
+
+    Returns:
+      The summary, as written to summary.json: ``{"config": {...}, "rows": [...]}``.
+      It does not depend on ``jobs`` or on run order (no wall times, no dates).
+
+    Raises:
+      InputError: bad arguments, bad terrains or model, or ``out_dir`` holds runs made
+        under another configuration.
+    """
+    if out_dir is None:
+        raise InputError("evaluate", "--out", "an output folder is required")
+    if int(jobs) < 1:
+        raise InputError("--jobs", str(jobs), "must be >= 1")
+    terrains = [str(t) for t in terrains]
+    policies = [str(p) for p in policies]
+    if max_sim_time is not None:
+        max_sim_time = float(max_sim_time)
+        if not (max_sim_time > 0 and max_sim_time != float("inf")):
+            raise InputError("--max-sim-time", str(max_sim_time), "must be positive and finite")
+    specs = plan_runs(terrains, policies, runs, seed)
+    terrain_hashes = _validate_terrains(terrains)
+    model_path, model_sha = resolve_model(model)
+
+    out = Path(out_dir)
+    runs_dir = out / "runs"
+    html_path = Path(html_dir) if html_dir is not None else None
+
+    def run_config(spec: RunSpec) -> dict:
+        return {
+            "terrain": spec.terrain,
+            "terrain_sha256": terrain_hashes[spec.terrain],
+            "policy": spec.policy,
+            "seed": spec.seed,
+            "model": None if model is None else str(model),
+            "model_sha256": model_sha,
+            "max_sim_time": max_sim_time,
+            "footdrake_version": footdrake.__version__,
+        }
+
+    def html_for(spec: RunSpec) -> Path | None:
+        return None if html_path is None else html_path / f"{spec.name}.html"
+
+    records: dict[int, dict] = {}
+    todo: list[int] = []
+    for i, spec in enumerate(specs):
+        rec_path = runs_dir / f"{spec.name}.json"
+        if rec_path.exists():
+            rec = _load_done(rec_path, spec, run_config(spec), runs_dir)
+            h = html_for(spec)
+            if h is None or h.is_file():
+                records[i] = rec
+                continue
+        todo.append(i)
+
+    if todo:
+        _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time,
+                     runs_dir, jobs, progress)
+
+    ordered = [records[i] for i in range(len(specs))]
+    _check_terrain_names(specs, ordered)
+    summary = {
+        "config": {
+            "format": SUMMARY_FORMAT,
+            "terrains": terrains,
+            "policies": policies,
+            "runs": int(runs),
+            "seed": int(seed),
+            "model": None if model is None else str(model),
+            "model_sha256": model_sha,
+            "terrain_sha256": {t: h for t, h in terrain_hashes.items() if h is not None},
+            "max_sim_time": max_sim_time,
+            "footdrake_version": footdrake.__version__,
+        },
+        "rows": summarize(ordered),
+    }
+    write_outputs(ordered, summary, out)
+    return summary
+
+
+def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time,
+                 runs_dir, jobs, progress) -> None:
+    from joblib import Parallel, delayed
+    from tqdm import tqdm
+
+    def kwargs(spec: RunSpec) -> dict:
+        h = html_for(spec)
+        return {"terrain": spec.terrain, "policy": spec.policy, "model": model_path,
+                "seed": spec.seed, "max_sim_time": max_sim_time,
+                "html": None if h is None else str(h)}
+
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc="evaluate",
+               disable=not progress, dynamic_ncols=True)
+    try:
+        for h in (html_for(specs[i]) for i in todo):
+            if h is not None:
+                h.parent.mkdir(parents=True, exist_ok=True)
+        n_jobs = min(int(jobs), len(todo))
+        results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
+            delayed(_worker)(i, kwargs(specs[i])) for i in todo)
+        for i, record in results:
+            spec = specs[i]
+            problem = _record_problem(record, spec)
+            if problem is not None:  # the simulator broke its contract: internal failure
+                raise RuntimeError(f"run_walk for {spec.name}: {problem}")
+            rec = {k: _plain(record[k]) for k in RECORD_KEYS}
+            # Saved at once: an interruption loses only the runs still in flight.
+            atomic_write_json(runs_dir / f"{spec.name}.json",
+                              {"format": RUN_FORMAT, "config": run_config(spec), "record": rec})
+            records[i] = rec
+            bar.set_postfix_str(spec.name, refresh=False)
+            bar.update(1)
+    finally:
+        bar.close()
+
+
+def _check_terrain_names(specs: list[RunSpec], records: list[dict]) -> None:
+    """Rows are keyed by the records' terrain names: two terrains must not share one."""
+    owner: dict[str, str] = {}
+    for spec, rec in zip(specs, records, strict=True):
+        name = str(rec["terrain"])
+        if owner.setdefault(name, spec.terrain) != spec.terrain:
+            raise InputError("--terrains", spec.terrain,
+                             f"has the same terrain name {name!r} as {owner[name]!r}")
+
+
+def write_outputs(records: list[dict], summary: dict, out_dir: str | os.PathLike) -> None:
+    """Writes runs.csv, runs.json, summary.json, tables.md, collisions.png and falls.png
+    (each atomically) from records in their final order and the summary."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_runs_csv(records, out / "runs.csv")
+    atomic_write_json(out / "runs.json", records)
+    atomic_write_json(out / "summary.json", summary)
+    cfg = summary["config"]
+    atomic_write_text(out / "tables.md", tables_markdown(
+        summary["rows"], policies=cfg["policies"],
+        title=f"footdrake evaluation: {cfg['runs']} runs per terrain and policy, "
+              f"seeds {cfg['seed']}..{cfg['seed'] + cfg['runs'] - 1}"))
+    plot_counts(records, "collisions", out / "collisions.png")
+    plot_counts(records, "falls", out / "falls.png")

@@ -1,0 +1,444 @@
+"""The experiment harness: statistics, tables, figures and the evaluate grid.
+
+Pure tests use hand-written run records; the evaluate orchestration is tested with a
+stand-in simulator module injected for the test only; tests marked ``integration`` run
+the real simulator (short runs on ``flat``) and are skipped until it exists.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+import types
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from footdrake.errors import InputError
+from footdrake.experiment import evaluate as ev
+from footdrake.experiment.summary import (
+    RECORD_KEYS,
+    ROW_KEYS,
+    decrement,
+    plot_counts,
+    summarize,
+    tables_markdown,
+    write_runs_csv,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+HAVE_SIM = Path(__file__).resolve().parents[1].joinpath("footdrake/sim/walk.py").exists()
+
+
+def rec(terrain, policy, seed, *, collisions=0, falls=0, footholds=20, success=None,
+        reached_goal=True):
+    """A hand-written run record with exactly DESIGN.md's keys."""
+    if success is None:
+        success = reached_goal and falls == 0
+    return {
+        "terrain": terrain, "policy": policy, "seed": seed,
+        "reached_goal": reached_goal, "success": success, "falls": falls,
+        "collisions": collisions, "footholds": footholds, "failed_actions": 0,
+        "distance_m": 2.0, "sim_time_s": 100.0, "wall_time_s": 12.5,
+        "realtime_factor": 8.0, "mean_speed_m_s": 0.02,
+    }
+
+
+def paper_records():
+    """10 runs per terrain and policy whose means are the paper's tables 2 and 3."""
+    collisions = {"proposed": [0, 7, 8, 7], "lee2006": [4, 9, 13, 9]}  # totals over 10 runs
+    falls = {"proposed": [0, 1, 7, 3], "lee2006": [11, 6, 15, 7]}
+    out = []
+    for t in range(4):
+        for policy in ("proposed", "lee2006"):
+            c, f = collisions[policy][t], falls[policy][t]
+            for k in range(10):
+                # spread the totals over the runs: run k gets floor share plus remainder
+                ck = c // 10 + (1 if k < c % 10 else 0)
+                fk = f // 10 + (1 if k < f % 10 else 0)
+                out.append(rec(f"terrain{t + 1}", policy, k, collisions=ck, falls=fk))
+    return out
+
+
+# ---------------------------------------------------------------- summarize
+
+
+def test_summarize_known_answer():
+    records = [
+        rec("t1", "proposed", 0, collisions=2, footholds=10),              # success
+        rec("t1", "proposed", 1, collisions=1, footholds=30),              # success
+        rec("t1", "proposed", 2, collisions=9, falls=1, footholds=40),     # fell: excluded
+        rec("t1", "proposed", 3, collisions=5, reached_goal=False),        # no goal: excluded
+        rec("t1", "lee2006", 0, collisions=3, falls=2, footholds=25),      # none succeeded
+        rec("t1", "lee2006", 1, collisions=0, falls=1, footholds=25),
+    ]
+    rows = summarize(records)
+    assert [tuple(r) for r in rows] == [ROW_KEYS] * 2, "rows must have exactly ROW_KEYS"
+    p, lee = rows
+    assert (p["terrain"], p["policy"], p["runs"]) == ("t1", "proposed", 4)
+    assert p["success_rate"] == pytest.approx(0.5, abs=1e-12)
+    assert p["mean_collisions"] == pytest.approx(17 / 4, abs=1e-12)
+    assert p["mean_falls"] == pytest.approx(1 / 4, abs=1e-12)
+    # (2 + 1) collisions / (10 + 30) footholds over the two successful runs only
+    assert p["collisions_per_foothold_successful"] == pytest.approx(3 / 40, abs=1e-12), \
+        "collisions per foothold must count successful runs only"
+    assert lee["success_rate"] == 0.0
+    assert lee["collisions_per_foothold_successful"] is None, "no success -> None (null)"
+    assert lee["mean_falls"] == pytest.approx(1.5, abs=1e-12)
+
+
+def test_summarize_zero_footholds_is_none_and_success_field_is_used():
+    # The success flag is taken from the record, not recomputed.
+    rows = summarize([rec("flat", "nominal", 0, footholds=0, success=True)])
+    assert rows[0]["collisions_per_foothold_successful"] is None, "0 footholds -> None"
+    rows = summarize([rec("flat", "nominal", 0, success=False)])
+    assert rows[0]["success_rate"] == 0.0
+
+
+def test_summarize_order_terrain_then_policy_in_input_order():
+    records = [rec("b", "lee2006", 1), rec("a", "proposed", 0), rec("b", "proposed", 0),
+               rec("a", "lee2006", 0), rec("b", "lee2006", 0)]
+    order = [(r["terrain"], r["policy"], r["runs"]) for r in summarize(records)]
+    assert order == [("b", "lee2006", 2), ("b", "proposed", 1), ("a", "lee2006", 1),
+                     ("a", "proposed", 1)], f"wrong row order {order}"
+
+
+def test_summarize_rejects_incomplete_record():
+    bad = rec("t", "p", 0)
+    del bad["footholds"]
+    with pytest.raises(ValueError, match="footholds"):
+        summarize([bad])
+
+
+# ---------------------------------------------------------------- tables
+
+
+def test_decrement_values():
+    assert decrement(0.7, 0.9) == pytest.approx(22.2222, abs=1e-3)
+    assert decrement(0.0, 0.4) == pytest.approx(100.0, abs=1e-12)
+    assert decrement(1.0, 0.5) == pytest.approx(-100.0, abs=1e-12), "worse -> negative"
+    assert decrement(0.0, 0.0) is None, "lee2006 = 0: undefined"
+    assert decrement(None, 0.5) is None and decrement(0.5, None) is None
+
+
+def _table(md: str, number: int) -> list[list[str]]:
+    """The cells of table ``number`` in tables.md (header row first)."""
+    lines = md.splitlines()
+    start = next(i for i, s in enumerate(lines) if s.startswith(f"## Table {number}."))
+    rows = []
+    for s in lines[start + 2:]:
+        if not s.startswith("|"):
+            break
+        if set(s) <= set("|-: "):
+            continue
+        rows.append([c.strip() for c in s.strip("|").split("|")])
+    return rows
+
+
+def test_tables_reproduce_paper_tables_2_and_3():
+    md = tables_markdown(summarize(paper_records()))
+    for n in (2, 3, 4, 5):
+        assert f"## Table {n}." in md, f"table {n} missing"
+    t2, t3 = _table(md, 2), _table(md, 3)
+    assert t2[0] == ["Terrain", "proposed", "lee2006 [2]", "Decrement"], t2[0]
+    assert [r[1:] for r in t2[1:]] == [
+        ["0", "0.4", "100%"], ["0.7", "0.9", "22.22%"], ["0.8", "1.3", "38.46%"],
+        ["0.7", "0.9", "22.22%"]], f"table 2 differs from the paper: {t2}"
+    assert [r[1:] for r in t3[1:]] == [
+        ["0", "1.1", "100%"], ["0.1", "0.6", "83.33%"], ["0.7", "1.5", "53.33%"],
+        ["0.3", "0.7", "57.14%"]], f"table 3 differs from the paper: {t3}"
+    assert [r[0] for r in t2[1:]] == ["terrain1", "terrain2", "terrain3", "terrain4"]
+
+
+def test_tables_4_and_5_values_and_na():
+    records = [
+        rec("t1", "proposed", 0, collisions=1, footholds=30),
+        rec("t1", "proposed", 1, collisions=0, footholds=30),
+        rec("t1", "lee2006", 0, falls=1),
+        rec("t1", "lee2006", 1, reached_goal=False),
+        rec("t2", "proposed", 0, collisions=0, footholds=30),
+        rec("t2", "proposed", 1, collisions=0, footholds=30),
+        rec("t2", "lee2006", 0, collisions=0),
+        rec("t2", "lee2006", 1, collisions=0),
+    ]
+    md = tables_markdown(summarize(records))
+    t4, t5 = _table(md, 4), _table(md, 5)
+    assert t4[0] == ["Terrain", "proposed", "lee2006 [2]"], "table 4 has no Decrement (paper)"
+    assert t4[1][1:] == ["1.67e-02", "n/a"], f"1/60 and no successful run: {t4}"
+    assert t4[2][1:] == ["0", "0"], t4
+    assert [r[1:] for r in t5[1:]] == [["100%", "0%"], ["100%", "100%"]], t5
+    assert "(out of 2 runs)" in md
+    # lee2006 has 0 collisions on t2: decrement undefined
+    assert _table(md, 2)[2][-1] == "n/a"
+
+
+def test_tables_without_both_policies_have_no_decrement_and_missing_cells_are_na():
+    records = [rec("t1", "nominal", 0), rec("t1", "expert", 0), rec("t2", "nominal", 0)]
+    md = tables_markdown(summarize(records))
+    t2 = _table(md, 2)
+    assert "Decrement" not in md
+    assert t2[0] == ["Terrain", "nominal", "expert (oracle)"]
+    assert t2[2] == ["t2", "0", "n/a"], f"policy not run on t2 must read n/a: {t2}"
+
+
+# ---------------------------------------------------------------- files
+
+
+def test_write_runs_csv_columns_exactly_design(tmp_path):
+    path = tmp_path / "runs.csv"
+    records = [rec("t1", "proposed", 0, collisions=2), rec("t1", "proposed", 1, falls=1)]
+    write_runs_csv(records, path)
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert tuple(rows[0]) == RECORD_KEYS, "CSV columns must be DESIGN.md's keys in order"
+    assert rows[0]["collisions"] == "2" and rows[1]["success"] == "false"
+    assert float(rows[0]["mean_speed_m_s"]) == pytest.approx(0.02, abs=1e-15)
+    assert [p.name for p in tmp_path.iterdir()] == ["runs.csv"], "temporary file left"
+
+
+@pytest.mark.parametrize("metric", ["collisions", "falls"])
+def test_plot_counts_writes_png(tmp_path, metric):
+    path = tmp_path / f"{metric}.png"
+    plot_counts(paper_records(), metric, path)
+    data = path.read_bytes()
+    assert data.startswith(PNG_SIGNATURE), "not a PNG"
+    assert len(data) > 20_000, f"suspiciously small figure ({len(data)} bytes)"
+    assert [p.name for p in tmp_path.iterdir()] == [path.name], "temporary file left"
+
+
+def test_plot_counts_rejects_unknown_metric(tmp_path):
+    with pytest.raises(ValueError, match="metric"):
+        plot_counts([rec("t", "p", 0)], "speed", tmp_path / "x.png")
+
+
+# ---------------------------------------------------------------- evaluate (stand-in sim)
+
+
+@dataclass
+class _FakeWalkConfig:
+    terrain: str = "terrain1"
+    policy: str = "proposed"
+    model: str | None = None
+    seed: int = 0
+    max_sim_time: float | None = None
+    html: str | None = None
+    progress: bool = False
+
+
+@pytest.fixture
+def fake_sim(monkeypatch):
+    """A stand-in footdrake.sim.walk for testing the orchestration only (jobs=1 runs in
+    this process); the calls it received are in the returned list."""
+    calls = []
+
+    def run_walk(config):
+        calls.append(config)
+        if config.html:
+            Path(config.html).write_text("<html></html>")
+        k = config.seed
+        return rec(config.terrain, config.policy, k, collisions=k % 3, falls=int(k == 2),
+                   footholds=10 + k)
+
+    module = types.ModuleType("footdrake.sim.walk")
+    module.WalkConfig = _FakeWalkConfig
+    module.run_walk = run_walk
+    monkeypatch.setitem(sys.modules, "footdrake.sim.walk", module)
+    return calls
+
+
+def _eval(out, **kw):
+    args = {"model": None, "terrains": ["flat"], "policies": ["nominal", "expert"], "runs": 3,
+            "seed": 0, "jobs": 1, "html_dir": None, "out_dir": out, "max_sim_time": 2.0,
+            "progress": False}
+    args.update(kw)
+    return ev.evaluate(**args)
+
+
+def _check_outputs(out: Path, policies, runs, seed=0, terrain="flat"):
+    for name in ev.OUTPUT_FILES:
+        assert (out / name).is_file(), f"{name} missing"
+    runs_json = json.loads((out / "runs.json").read_text())
+    assert isinstance(runs_json, list) and len(runs_json) == len(policies) * runs
+    assert all(tuple(r) == RECORD_KEYS for r in runs_json), "runs.json keys != DESIGN's"
+    assert [(r["policy"], r["seed"]) for r in runs_json] == [
+        (p, seed + k) for p in policies for k in range(runs)], "runs.json order"
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) == {"config", "rows"}, "summary.json keys != DESIGN's"
+    assert all(tuple(r) == ROW_KEYS for r in summary["rows"]), "row keys != DESIGN's"
+    assert [r["policy"] for r in summary["rows"]] == list(policies)
+    cfg = summary["config"]
+    assert (cfg["terrains"], cfg["policies"], cfg["runs"], cfg["seed"]) == (
+        [terrain], list(policies), runs, seed)
+    assert "wall" not in json.dumps(summary), "summary must not hold wall times"
+    with open(out / "runs.csv", newline="") as f:
+        assert tuple(next(csv.reader(f))) == RECORD_KEYS
+    for png in ("collisions.png", "falls.png"):
+        assert (out / png).read_bytes().startswith(PNG_SIGNATURE)
+    md = (out / "tables.md").read_text()
+    assert all(f"## Table {n}." in md for n in (2, 3, 4, 5))
+    return summary
+
+
+def test_evaluate_grid_outputs_and_seeds(tmp_path, fake_sim):
+    out = tmp_path / "out"
+    summary = _eval(out, seed=5)
+    assert sorted((c.policy, c.seed) for c in fake_sim) == sorted(
+        (p, 5 + k) for p in ("nominal", "expert") for k in range(3)), "run k uses seed+k"
+    assert all(c.max_sim_time == 2.0 and c.terrain == "flat" and not c.progress
+               for c in fake_sim)
+    assert summary == _check_outputs(out, ["nominal", "expert"], 3, seed=5)
+    names = sorted(p.name for p in (out / "runs").iterdir())
+    assert names == sorted(f"flat__{p}__seed{5 + k}.json"
+                           for p in ("nominal", "expert") for k in range(3))
+    doc = json.loads((out / "runs" / "flat__expert__seed6.json").read_text())
+    assert doc["format"] == ev.RUN_FORMAT and tuple(doc["record"]) == RECORD_KEYS
+
+
+def test_evaluate_resumes_and_refuses_other_config(tmp_path, fake_sim):
+    out = tmp_path / "out"
+    first = _eval(out)
+    assert len(fake_sim) == 6
+    (out / "runs" / "flat__expert__seed1.json").unlink()
+    fake_sim.clear()
+    again = _eval(out)
+    assert [(c.policy, c.seed) for c in fake_sim] == [("expert", 1)], \
+        "a rerun must redo only the missing run"
+    assert again == first
+    fake_sim.clear()
+    _eval(out)
+    assert fake_sim == [], "a complete evaluation must not rerun anything"
+    with pytest.raises(InputError, match="max_sim_time"):
+        _eval(out, max_sim_time=3.0)
+    model = tmp_path / "model.json"
+    model.write_text("{}")
+    with pytest.raises(InputError, match="model_sha256"):
+        _eval(out, model=str(model))
+    assert fake_sim == []
+
+
+def test_evaluate_html_dir_one_recording_per_run(tmp_path, fake_sim):
+    html = tmp_path / "html"
+    _eval(tmp_path / "out", html_dir=html, runs=2)
+    assert sorted(p.name for p in html.iterdir()) == sorted(
+        f"flat__{p}__seed{k}.html" for p in ("nominal", "expert") for k in range(2))
+    assert all(c.html and Path(c.html).parent == html for c in fake_sim)
+    # a run whose recording is missing is redone when --html-dir asks for recordings
+    (html / "flat__nominal__seed0.html").unlink()
+    fake_sim.clear()
+    _eval(tmp_path / "out", html_dir=html, runs=2)
+    assert [(c.policy, c.seed) for c in fake_sim] == [("nominal", 0)]
+
+
+@pytest.mark.parametrize("kw, field", [
+    ({"policies": ["nominal", "nominal"]}, "--policies"),
+    ({"policies": ["bogus"]}, "--policies"),
+    ({"terrains": ["flat", "flat"]}, "--terrains"),
+    ({"terrains": ["a/flat.json", "b/flat.json"]}, "--terrains"),
+    ({"runs": 0}, "--runs"),
+    ({"jobs": 0}, "--jobs"),
+    ({"model": "no/such/model.json"}, "--model"),
+])
+def test_evaluate_bad_input(tmp_path, fake_sim, kw, field):
+    with pytest.raises(InputError) as e:
+        _eval(tmp_path / "out", **kw)
+    assert e.value.source == field, str(e.value)
+    assert fake_sim == [], "nothing may run on bad input"
+    assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_evaluate_rejects_record_with_wrong_keys(tmp_path, monkeypatch, fake_sim):
+    walk = sys.modules["footdrake.sim.walk"]
+    good = walk.run_walk
+    monkeypatch.setattr(walk, "run_walk", lambda c: {**good(c), "extra": 1})
+    with pytest.raises(RuntimeError, match="extra"):
+        _eval(tmp_path / "out")
+    assert not (tmp_path / "out" / "runs").exists(), "no record saved for a bad result"
+
+
+def test_terrain_labels():
+    assert ev.terrain_label("terrain3") == "terrain3"
+    assert ev.terrain_label("some/dir/my stairs.json") == "my_stairs"
+    assert ev.is_terrain_file("x.json") and not ev.is_terrain_file("flat")
+
+
+# ---------------------------------------------------------------- integration (real sim)
+
+with warnings.catch_warnings():
+    # Until pyproject.toml registers the "integration" marker (select with -m integration).
+    warnings.simplefilter("ignore", pytest.PytestUnknownMarkWarning)
+    _integration_mark = pytest.mark.integration
+_needs_sim = pytest.mark.skipif(not HAVE_SIM, reason="footdrake/sim/walk.py not written yet")
+
+
+def integration(test):
+    """Marks a test that runs the real simulator (skipped until it exists)."""
+    return _integration_mark(_needs_sim(test))
+
+
+SHORT = 3.0  # simulated seconds per run: enough for a few footholds on flat ground
+
+
+def _cli(*args, check=True):
+    p = subprocess.run([sys.executable, "-m", "footdrake", *args], capture_output=True,
+                       text=True, timeout=300)
+    if check:
+        assert p.returncode == 0, f"footdrake {' '.join(args)} failed:\n{p.stderr}"
+    return p
+
+
+@pytest.fixture(scope="module")
+def evaluated(tmp_path_factory):
+    """2 policies x flat x 2 short runs, --jobs 1, through the command line."""
+    out = tmp_path_factory.mktemp("eval") / "out"
+    _cli("evaluate", "--terrains", "flat", "--policies", "nominal", "expert", "--runs", "2",
+         "--jobs", "1", "--max-sim-time", str(SHORT), "--no-progress", "--out", str(out))
+    return out
+
+
+@integration
+def test_integration_outputs(evaluated):
+    summary = _check_outputs(evaluated, ["nominal", "expert"], 2)
+    assert summary["config"]["max_sim_time"] == SHORT
+    for r in json.loads((evaluated / "runs.json").read_text()):
+        assert 0 < r["sim_time_s"] <= SHORT + 0.5, f"run not cut at max_sim_time: {r}"
+
+
+@integration
+def test_integration_resume_redoes_only_missing_run(evaluated):
+    runs = evaluated / "runs"
+    removed = runs / "flat__expert__seed1.json"
+    before = {p.name: p.stat().st_mtime_ns for p in runs.iterdir() if p != removed}
+    summary_before = (evaluated / "summary.json").read_text()
+    removed.unlink()
+    _cli("evaluate", "--terrains", "flat", "--policies", "nominal", "expert", "--runs", "2",
+         "--jobs", "1", "--max-sim-time", str(SHORT), "--no-progress",
+         "--out", str(evaluated))
+    after = {p.name: p.stat().st_mtime_ns for p in runs.iterdir() if p != removed}
+    assert removed.exists(), "the missing run was not redone"
+    assert after == before, "finished runs were redone"
+    assert (evaluated / "summary.json").read_text() == summary_before, "not deterministic"
+    p = _cli("evaluate", "--terrains", "flat", "--policies", "nominal", "expert", "--runs",
+             "2", "--max-sim-time", "4", "--no-progress", "--out", str(evaluated),
+             check=False)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert p.stderr.startswith("footdrake: error: ") and "max_sim_time" in p.stderr
+
+
+@integration
+def test_integration_jobs_1_and_2_identical_summary(evaluated, tmp_path):
+    out2 = tmp_path / "out2"
+    ev.evaluate(terrains=["flat"], policies=["nominal", "expert"], runs=2, jobs=2,
+                out_dir=out2, max_sim_time=SHORT)
+    a = (evaluated / "summary.json").read_text()
+    b = (out2 / "summary.json").read_text()
+    assert a == b, "summary.json differs between --jobs 1 and --jobs 2"
+    strip = [{k: v for k, v in r.items() if k not in ("wall_time_s", "realtime_factor")}
+             for r in json.loads((out2 / "runs.json").read_text())]
+    ref = [{k: v for k, v in r.items() if k not in ("wall_time_s", "realtime_factor")}
+           for r in json.loads((evaluated / "runs.json").read_text())]
+    assert strip == ref, "run records (besides wall times) differ between job counts"
+
