@@ -25,14 +25,14 @@ CRAWL_ORDER: tuple[int, ...] = (LEGS.index("LH"), LEGS.index("LF"), LEGS.index("
 class CrawlConfig:
     """Parameters of the static crawl (loadable with yaml_load_typed)."""
 
-    stride: float = 0.10
+    stride: float = 0.12
     """Nominal forward advance of a foot per step [m]."""
     body_height: float = 0.105
     """Body-centre height above the mean foothold height [m]."""
     stance_width: float = 0.10
     """Nominal lateral distance of a foot from the body's centre line [m]."""
-    shift_duration: float = 0.22
-    swing_duration: float = 0.28
+    shift_duration: float = 0.20
+    swing_duration: float = 0.26
     step_clearance: float = 0.025
     """Swing apex above the highest perceived terrain under the swing path [m]."""
     touchdown_fraction: float = 0.35

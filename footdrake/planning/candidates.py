@@ -10,6 +10,7 @@ from footdrake.gait.crawl import CrawlConfig, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
 from footdrake.robot.kinematics import feet_reachable
+from footdrake.robot.model import FOOT_RADIUS
 from footdrake.terrain.heightmap import HeightMap
 
 
@@ -28,7 +29,8 @@ class Candidates:
     """The candidate footholds of one state.
 
     Attributes:
-      p_WF: (n, 3) foothold positions on the perceived terrain surface.
+      p_WF: (n, 3) foothold positions on the perceived terrain surface (at the height the
+        foot sphere rests at: HeightMap.support_height).
       reachable: (n,) whether the leg can reach it during the swing and all four feet stay
         reachable from the body pose that follows (closed-form kinematics, Table 1 limits).
       nominal_index: the candidate at the nominal foothold (grid centre).
@@ -56,7 +58,7 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     offs = np.stack([DX.ravel(), DY.ravel()], -1)
     c, s = np.cos(yaw), np.sin(yaw)
     xy = center + offs @ np.array([[c, s], [-s, c]])
-    p = np.concatenate([xy, height_map.height_at(xy)[:, None]], -1)
+    p = np.concatenate([xy, height_map.support_height(xy, FOOT_RADIUS)[:, None]], -1)
     nxt = transition(state, p, crawl)
     # Reachable during the swing (from the current body pose) and after it (every foot
     # from the next body pose).

@@ -67,6 +67,18 @@ class HeightMap:
         pts = np.asarray(center_xy, float)[..., None, None, :] + np.stack([OX, OY], axis=-1)
         return self.height_at(pts)
 
+    def support_height(self, xy: np.ndarray, radius: float) -> np.ndarray:
+        """Height a foot sphere of ``radius`` comes to rest at over ``xy`` (..., 2): the
+        highest cell within ``radius`` (a sphere lands on a step's corner before the ground
+        next to it)."""
+        xy = np.asarray(xy, float)
+        k = max(int(np.ceil(radius / self.resolution)), 0)
+        offs = np.arange(-k, k + 1) * self.resolution
+        OX, OY = np.meshgrid(offs, offs)
+        keep = OX**2 + OY**2 <= radius**2 + 1e-12
+        disc = np.stack([OX[keep], OY[keep]], -1)  # (m, 2)
+        return self.height_at(xy[..., None, :] + disc).max(axis=-1)
+
     def max_along_segments(self, a_xy: np.ndarray, b_xy: np.ndarray, half_width: float,
                            samples: int = 16) -> np.ndarray:
         """Highest height within ``half_width`` of each segment a -> b (a, b: (..., 2))."""

@@ -1,0 +1,48 @@
+"""The swing-foot trajectory: lift, travel over the terrain, touch down.
+
+The path is box-shaped with smooth (minimum-jerk) corners: the foot rises straight up to
+an apex above the highest perceived terrain under its path, travels at the apex, then
+descends straight onto the foothold.  Straight vertical lift and descent keep the foot
+and shank off step edges next to the start and target.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Phase boundaries as fractions of the swing: rise, travel, descend.
+RISE_END = 0.3
+TRAVEL_START, TRAVEL_END = 0.3, 0.7
+DESCEND_START = 0.7
+
+
+def min_jerk(s) -> np.ndarray:
+    """Minimum-jerk blend 10 s^3 - 15 s^4 + 6 s^5 of s clipped to [0, 1]."""
+    s = np.clip(s, 0.0, 1.0)
+    return s * s * s * (10 - 15 * s + 6 * s * s)
+
+
+def swing_apex(height_map, p_start: np.ndarray, p_end: np.ndarray, clearance: float,
+               half_width: float = 0.02) -> np.ndarray:
+    """Apex height (world z of the foot's contact point) for swings p_start -> p_end.
+
+    Vectorised over leading dimensions: ``clearance`` above the highest perceived terrain
+    within ``half_width`` of the path and above both end points.
+    """
+    p_start = np.asarray(p_start, float)
+    p_end = np.asarray(p_end, float)
+    h = height_map.max_along_segments(p_start[..., :2], p_end[..., :2], half_width)
+    return np.maximum(np.maximum(h, p_start[..., 2]), p_end[..., 2]) + clearance
+
+
+def swing_position(p_start: np.ndarray, p_end: np.ndarray, apex_z: float, s: float) -> np.ndarray:
+    """Foot contact-point position at swing fraction ``s`` in [0, 1]."""
+    p_start = np.asarray(p_start, float)
+    p_end = np.asarray(p_end, float)
+    a = min_jerk((s - TRAVEL_START) / (TRAVEL_END - TRAVEL_START))
+    xy = (1 - a) * p_start[:2] + a * p_end[:2]
+    if s < DESCEND_START:
+        z = p_start[2] + (apex_z - p_start[2]) * min_jerk(s / RISE_END)
+    else:
+        z = apex_z + (p_end[2] - apex_z) * min_jerk((s - DESCEND_START) / (1 - DESCEND_START))
+    return np.array([xy[0], xy[1], z])

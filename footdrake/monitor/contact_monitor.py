@@ -1,0 +1,101 @@
+"""The ContactMonitor system: collision events and fall-overs from the plant's contacts."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RollPitchYaw
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from footdrake.monitor.events import CHANNELS, MonitorConfig, MonitorState, update_monitor
+from footdrake.robot.model import BODY_NAME, LEGS
+
+
+def robot_geometry_channels(plant, scene_graph, model) -> dict:
+    """Maps each robot collision GeometryId to its channel index in CHANNELS."""
+    inspector = scene_graph.model_inspector()
+    channel = {}
+    for gid in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(BODY_NAME, model)):
+        channel[gid] = CHANNELS.index("body")
+    for leg in LEGS:
+        for part in ("thigh", "shank"):
+            body = plant.GetBodyByName(f"{leg}_{part}", model)
+            for gid in plant.GetCollisionGeometriesForBody(body):
+                name = inspector.GetName(gid)
+                kind = "foot" if "foot" in name else part
+                channel[gid] = CHANNELS.index(f"{leg}_{kind}")
+    return channel
+
+
+class ContactMonitor(LeafSystem):
+    """Counts collision events and detects fall-overs (DESIGN.md section 5).
+
+    .. pydrake_system::
+
+        name: ContactMonitor
+        input_ports:
+        - contact_results
+        - body_poses
+        - contact_allowed
+        output_ports:
+        - metrics
+
+    ``contact_results`` and ``body_poses`` come from the MultibodyPlant, ``contact_allowed``
+    from the gait.  A periodic unrestricted update feeds per-channel contact forces with
+    terrain to update_monitor(); ``metrics`` is (collisions, falls, fallen) where fallen is
+    1.0 from a fall until the simulation loop re-places the robot (reset_after_fall).
+    """
+
+    def __init__(self, plant, scene_graph, model, terrain_geometry_ids,
+                 config: MonitorConfig | None = None):
+        super().__init__()
+        self._cfg = config or MonitorConfig()
+        self._channel = robot_geometry_channels(plant, scene_graph, model)
+        self._terrain = set(terrain_geometry_ids)
+        self._body_index = int(plant.GetBodyByName(BODY_NAME, model).index())
+        self.contact_results_input = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults()))
+        self.body_poses_input = self.DeclareAbstractInputPort(
+            "body_poses", plant.get_body_poses_output_port().Allocate())
+        self.contact_allowed_input = self.DeclareVectorInputPort("contact_allowed", 4)
+        self._state_index = self.DeclareAbstractState(AbstractValue.Make(MonitorState.initial()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._cfg.period, 0.0, self.UpdateMonitor)
+        self.metrics_output = self.DeclareVectorOutputPort(
+            "metrics", BasicVector(3), self.CalcMetrics,
+            {self.abstract_state_ticket(self._state_index)})
+
+    def channel_forces(self, contact_results) -> np.ndarray:
+        """(13,) total terrain contact force per channel."""
+        forces = np.zeros(len(CHANNELS))
+        for i in range(contact_results.num_point_pair_contacts()):
+            info = contact_results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            a, b = pair.id_A, pair.id_B
+            if a in self._terrain and b in self._channel:
+                forces[self._channel[b]] += np.linalg.norm(info.contact_force())
+            elif b in self._terrain and a in self._channel:
+                forces[self._channel[a]] += np.linalg.norm(info.contact_force())
+        return forces
+
+    def UpdateMonitor(self, context, state):
+        forces = self.channel_forces(self.contact_results_input.Eval(context))
+        X_WB = self.body_poses_input.Eval(context)[self._body_index]
+        rpy = RollPitchYaw(X_WB.rotation()).vector()
+        s = context.get_abstract_state(self._state_index).get_value()
+        new = update_monitor(s, context.get_time(), forces,
+                             self.contact_allowed_input.Eval(context) > 0.5,
+                             rpy[0], rpy[1], self._cfg)
+        state.get_mutable_abstract_state(self._state_index).set_value(new)
+
+    def CalcMetrics(self, context, output):
+        s = context.get_abstract_state(self._state_index).get_value()
+        output.SetFromVector([s.collisions, s.falls, float(s.fallen)])
+
+    def get_monitor_state(self, context) -> MonitorState:
+        return context.get_abstract_state(self._state_index).get_value()
+
+    def reset_after_fall(self, context) -> None:
+        """Clears the fallen flag and contact history after the robot was re-placed."""
+        s = self.get_monitor_state(context)
+        context.get_mutable_abstract_state(self._state_index).set_value(s.recovered())

@@ -1,0 +1,73 @@
+"""The FootholdPlanner system: chooses each swing foot's target and plans the step."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from footdrake.planning.policy import FootholdPolicy
+from footdrake.planning.step_planner import PlannerState, PlanningProblem, next_step
+from footdrake.robot.model import FOOT_RADIUS, LEGS, SHANK_LENGTH
+
+
+class FootholdPlanner(LeafSystem):
+    """Foothold selection and step planning for the static crawl.
+
+    .. pydrake_system::
+
+        name: FootholdPlanner
+        input_ports:
+        - body_poses
+        output_ports:
+        - step_plan
+
+    The plan lives in abstract state (a PlannerState).  A periodic unrestricted update
+    checks whether the current step has ended; if so it reads where the feet are (from the
+    plant's ``body_poses``), and next_step() builds the candidates, asks the policy and
+    writes the next StepPlan, which ``step_plan`` outputs to the gait.
+    """
+
+    def __init__(self, plant, model, policy: FootholdPolicy, problem: PlanningProblem,
+                 initial: PlannerState, period: float = 0.01):
+        super().__init__()
+        self._policy = policy
+        self._problem = problem
+        self.latencies: list[float] = []
+        self._shank_index = [int(plant.GetBodyByName(f"{leg}_shank", model).index())
+                             for leg in LEGS]
+        self.body_poses_input = self.DeclareAbstractInputPort(
+            "body_poses", plant.get_body_poses_output_port().Allocate())
+        self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self.UpdatePlan)
+        self.step_plan_output = self.DeclareAbstractOutputPort(
+            "step_plan", lambda: AbstractValue.Make(initial.plan), self.CalcStepPlan,
+            {self.abstract_state_ticket(self._state_index)})
+
+    @property
+    def policy(self) -> FootholdPolicy:
+        return self._policy
+
+    def measured_feet(self, context) -> np.ndarray:
+        """(4, 3) contact points under the foot spheres, from the plant's body poses."""
+        poses = self.body_poses_input.Eval(context)
+        centers = np.array([poses[i].multiply([0.0, 0.0, -SHANK_LENGTH])
+                            for i in self._shank_index])
+        return centers - [0.0, 0.0, FOOT_RADIUS]
+
+    def UpdatePlan(self, context, state):
+        ps = context.get_abstract_state(self._state_index).get_value()
+        if context.get_time() < ps.plan.t_end - 1e-9:
+            return
+        new = next_step(ps, self.measured_feet(context), self._policy, self._problem,
+                        self.latencies)
+        state.get_mutable_abstract_state(self._state_index).set_value(new)
+
+    def CalcStepPlan(self, context, output):
+        output.set_value(context.get_abstract_state(self._state_index).get_value().plan)
+
+    def get_planner_state(self, context) -> PlannerState:
+        return context.get_abstract_state(self._state_index).get_value()
+
+    def set_planner_state(self, context, ps: PlannerState) -> None:
+        context.get_mutable_abstract_state(self._state_index).set_value(ps)

@@ -1,0 +1,139 @@
+"""The reinforcement-learning reward R(s, a) of section III.A, vectorised over actions.
+
+The paper: "positive rewards for decrease of the average distance from feet to the goal
+and negative rewards for collisions, fall overs, and failures in executing the actions".
+Each term below is computed from the planner's knowledge only (the perceived height map
+and the gait's transition model), for all candidate footholds a at once:
+
+    R(s, a) = w_progress  * (mean_j |p_Fj(s) - goal| - mean_j |p_Fj(s') - goal|)
+            - w_swing     * [the swing crosses an obstacle, needs an apex out of reach]
+            - w_edge      * [a step edge lies within edge_clearance of the foothold]
+            - w_fall      * clip((fall_margin - m(s')) / fall_margin, 0, 1)
+            - w_unreachable * [a is not reachable]
+
+with s' = F(s, a), |.| the xy distance and m(s') the static stability margin of s' (body
+centre inside the support triangle of its next swing).  This is *not* the eq. 6 ranking
+function, which is learned (learning/ranking.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from footdrake.gait.crawl import CrawlConfig, stance_triangle, support_margin
+from footdrake.gait.swing import swing_apex
+from footdrake.learning.features import step_edge_distance
+from footdrake.planning.state import RobotState, StateBatch
+from footdrake.robot.kinematics import feet_reachable
+from footdrake.terrain.heightmap import HeightMap
+
+REWARD_TERMS: tuple[str, ...] = ("progress", "swing_collision", "edge_collision", "fall_risk",
+                                 "unreachable")
+
+
+@dataclass
+class RewardWeights:
+    """Weights and thresholds of R(s, a) (see the module docstring)."""
+
+    progress: float = 40.0
+    """Reward per metre of decrease of the mean feet-to-goal distance: a nominal 10 cm step
+    of one foot moves the mean by 2.5 cm, worth +1."""
+    swing_collision: float = 5.0
+    """Penalty when the swing path crosses an obstacle and needs an apex (crawl.step_clearance
+    above the highest perceived terrain along the path) that the leg cannot reach from the
+    body: the foot would strike the terrain on its way."""
+    edge_collision: float = 5.0
+    """Penalty when a step edge is within ``edge_clearance`` of the foothold: the 1 cm foot
+    sphere would hit the edge (below it) or land half off it (on top of it)."""
+    fall: float = 10.0
+    """Penalty for a next state whose stability margin is below ``fall_margin`` (linear in
+    the shortfall, full at zero or negative margin)."""
+    unreachable: float = 100.0
+    """Penalty for an action the robot cannot execute (candidate not reachable)."""
+    fall_margin: float = 0.01
+    """Stability margin below which a fall-over is risked [m]."""
+    edge_clearance: float = 0.02
+    """Foot radius (1 cm) plus 1 cm for the height map's 1 cm cells [m]."""
+    edge_threshold: float = 0.012
+    """Height jump that counts as a step edge [m] (as features.FeatureConfig)."""
+    swing_half_width: float = 0.02
+    """Half width of the corridor along the swing path searched for obstacles [m] (as the
+    gait's swing_apex)."""
+    swing_obstacle_tolerance: float = 0.01
+    """Terrain under the swing path counts as an obstacle when it is this much higher than
+    the lower end of the path [m]: above the perception noise (2 mm std per cell, so the
+    highest of ~50 cells under a path is ~5 mm up on flat ground)."""
+
+
+def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: StateBatch,
+                 reachable: np.ndarray, goal_xy: np.ndarray, height_map: HeightMap,
+                 crawl: CrawlConfig, weights: RewardWeights | None = None) -> dict[str, np.ndarray]:
+    """The unweighted terms of R(s, a) for every candidate: name (REWARD_TERMS) -> (n,).
+
+    ``progress`` is in metres (decrease of the mean feet-to-goal distance); the collision
+    and unreachable terms are 0/1 indicators; ``fall_risk`` is in [0, 1].
+    """
+    w = weights or RewardWeights()
+    p = np.atleast_2d(np.asarray(candidates_p_WF, float))
+    n = len(p)
+    goal = np.asarray(goal_xy, float)[:2]
+    leg = int(state.swing_leg)
+    d_now = np.linalg.norm(state.p_WF[:, :2] - goal, axis=-1).mean()
+    d_next = np.linalg.norm(next_states.p_WF[..., :2] - goal, axis=-1).mean(-1)
+
+    # Swing collision.  The gait's swing (gait/swing.py) is box-shaped: the foot rises
+    # straight up to an apex step_clearance above the highest perceived terrain under the
+    # path (swing_apex), travels at the apex and descends straight onto the foothold.
+    # Where the path crosses terrain higher than its lower end (a step riser, a box), the
+    # foot must really be at the apex above the start, the middle and the end of the path,
+    # from the body pose held during the swing; if the leg cannot get there (Table 1 joint
+    # limits, full extension), it will strike the terrain.  Where it does not (flat ground,
+    # one level), a lower apex is harmless and no collision is predicted.
+    a = state.p_WF[leg]
+    a_all = np.broadcast_to(a, (n, 3))
+    top = height_map.max_along_segments(a_all[:, :2], p[:, :2], w.swing_half_width)
+    obstacle = top > np.minimum(a[2], p[:, 2]) + w.swing_obstacle_tolerance
+    apex_z = swing_apex(height_map, a_all, p, crawl.step_clearance, w.swing_half_width)
+    s = np.array([0.0, 0.5, 1.0])
+    pts_xy = a_all[:, None, :2] + s[:, None] * (p[:, :2] - a_all[:, :2])[:, None, :]
+    pts = np.concatenate([pts_xy, np.broadcast_to(apex_z[:, None, None], (n, 3, 1))], -1)
+    four = np.broadcast_to(pts.reshape(-1, 1, 3), (3 * n, 4, 3))
+    apex_ok = feet_reachable(four, state.p_WB, state.rpy_WB, limits_margin=0.0,
+                             reach_margin=0.0)[:, leg].reshape(n, 3).all(-1)
+
+    edge = step_edge_distance(height_map, p[:, :2], w.edge_clearance, w.edge_threshold)
+
+    margin = support_margin(next_states.p_WB[:, :2],
+                            stance_triangle(next_states.p_WF, next_states.swing_leg))
+    fall = np.clip((w.fall_margin - margin) / w.fall_margin, 0.0, 1.0)
+    return {
+        "progress": d_now - d_next,
+        "swing_collision": (obstacle & ~apex_ok).astype(float),
+        "edge_collision": (edge < w.edge_clearance).astype(float),
+        "fall_risk": fall,
+        "unreachable": (~np.asarray(reachable, bool)).astype(float),
+    }
+
+
+def reward(state: RobotState, candidates_p_WF: np.ndarray, next_states: StateBatch,
+           reachable: np.ndarray, goal_xy: np.ndarray, height_map: HeightMap,
+           crawl: CrawlConfig, weights: RewardWeights | None = None) -> np.ndarray:
+    """R(s, a) (section III.A) for every candidate foothold a of the state's swing leg: (n,).
+
+    Args:
+      state: s.
+      candidates_p_WF: (n, 3) the candidate footholds.
+      next_states: F(s, a) for each candidate (Candidates.next_states).
+      reachable: (n,) bool, whether each candidate can be executed.
+      goal_xy: (2,) the goal.
+      height_map: the perceived terrain.
+      crawl: the gait (its step clearance sets the swing apex).
+      weights: RewardWeights (defaults if None).
+    """
+    w = weights or RewardWeights()
+    t = reward_terms(state, candidates_p_WF, next_states, reachable, goal_xy, height_map, crawl, w)
+    return (w.progress * t["progress"] - w.swing_collision * t["swing_collision"]
+            - w.edge_collision * t["edge_collision"] - w.fall * t["fall_risk"]
+            - w.unreachable * t["unreachable"])

@@ -1,0 +1,108 @@
+"""The step-by-step foothold decision, as a pure function of the planner's state.
+
+At the end of each step the planner takes the footholds the robot now stands on, forms
+the planning state s for the next leg of the crawl, builds the candidate set F, asks the
+policy for a foothold and plans the step that puts the swing foot there.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from footdrake.gait.crawl import CRAWL_ORDER, CrawlConfig, next_swing_leg
+from footdrake.gait.plan import StepPlan
+from footdrake.gait.swing import swing_apex
+from footdrake.planning.candidates import CandidateConfig, make_candidates
+from footdrake.planning.policy import FootholdPolicy
+from footdrake.planning.transition import initial_state
+from footdrake.terrain.heightmap import HeightMap
+
+MISSED_TARGET_DISTANCE = 0.02
+"""A swing foot landing farther than this from its foothold is a failed action [m]."""
+
+
+@dataclass(frozen=True, eq=False)
+class PlannerState:
+    """The planner's abstract state: the current step and the running counts."""
+
+    plan: StepPlan
+    footholds: int = 0
+    failed_actions: int = 0
+    decisions: int = 0
+    chosen_unreachable: bool = False
+
+    def __deepcopy__(self, memo):
+        # Immutable (frozen, arrays never written): pydrake copies abstract state on every
+        # update, and sharing is safe, so copying is a no-op.
+        return self
+
+
+@dataclass(frozen=True)
+class PlanningProblem:
+    """Everything fixed for a run that a decision needs."""
+
+    height_map: HeightMap
+    goal_xy: np.ndarray
+    crawl: CrawlConfig
+    candidates: CandidateConfig
+    max_yaw_rate: float = 0.08
+    """Largest heading change per step [rad]: the crawl turns toward the goal gently."""
+
+
+def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
+                  duration: float) -> StepPlan:
+    """A plan that stands still on ``p_WF`` with the body at its pose for ``duration``."""
+    p_WF = np.asarray(p_WF, float)
+    return StepPlan(0, -1, t, duration, p_WF, p_WF[0].copy(), np.asarray(p_WB, float),
+                    np.asarray(rpy_WB, float), np.asarray(p_WB, float),
+                    np.asarray(rpy_WB, float), 0.0)
+
+
+def heading_toward(goal_xy, p_xy, yaw_now: float, max_change: float) -> float:
+    """Yaw toward the goal, changed by at most ``max_change`` from ``yaw_now``."""
+    d = np.asarray(goal_xy, float) - np.asarray(p_xy, float)[:2]
+    want = np.arctan2(d[1], d[0])
+    delta = (want - yaw_now + np.pi) % (2 * np.pi) - np.pi
+    return float(yaw_now + np.clip(delta, -max_change, max_change))
+
+
+def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolicy,
+              problem: PlanningProblem, latencies: list | None = None) -> PlannerState:
+    """Closes the current step and plans the next one (the FootholdPlanner's update).
+
+    Args:
+      measured_p_WF: (4, 3) where the feet' contact points are now (from the plant).
+      latencies: if given, the decision's wall time [s] is appended.
+    """
+    plan = ps.plan
+    footholds, failed = ps.footholds, ps.failed_actions
+    if plan.swing_leg >= 0:
+        footholds += 1
+        leg = plan.swing_leg
+        missed = np.linalg.norm(measured_p_WF[leg] - plan.p_WF_target) > MISSED_TARGET_DISTANCE
+        if missed or ps.chosen_unreachable:
+            failed += 1
+    # Plan from where the feet really stand (all four are down now): planning from the
+    # intended footholds instead lets small landing errors strain the stance legs and
+    # accumulate into body drift.
+    feet = np.array(measured_p_WF, dtype=float)
+    leg = CRAWL_ORDER[0] if plan.swing_leg < 0 else next_swing_leg(plan.swing_leg)
+    crawl = problem.crawl
+    yaw = heading_toward(problem.goal_xy, feet[:, :2].mean(0), plan.rpy_step[2],
+                         problem.max_yaw_rate)
+    t0 = time.perf_counter()
+    state = initial_state(feet, yaw, crawl, leg)
+    candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
+    k = int(policy.choose(state, candidates, problem.height_map, problem.goal_xy))
+    if latencies is not None:
+        latencies.append(time.perf_counter() - t0)
+    target = candidates.p_WF[k]
+    apex = float(swing_apex(problem.height_map, feet[leg], target, crawl.step_clearance))
+    new_plan = StepPlan(plan.index + 1, leg, plan.t_end, crawl.step_duration, feet, target,
+                        plan.p_WB_step, plan.rpy_step, state.p_WB, state.rpy_WB, apex, k)
+    return replace(ps, plan=new_plan, footholds=footholds, failed_actions=failed,
+                   decisions=ps.decisions + 1,
+                   chosen_unreachable=not bool(candidates.reachable[k]))

@@ -1,0 +1,52 @@
+"""Typed configuration of a walk (loadable with pydrake.common.yaml.yaml_load_typed)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from footdrake.gait.crawl import CrawlConfig
+from footdrake.monitor.events import MonitorConfig
+from footdrake.planning.candidates import CandidateConfig
+from footdrake.terrain.heightmap import PerceptionConfig
+
+
+@dataclass
+class PlantConfig:
+    """The physics: DESIGN.md section 6's measured choices."""
+
+    time_step: float = 0.002
+    discrete_contact_approximation: str = "sap"
+    contact_model: str = "point"
+    kp: float = 20.0
+    """Proportional gain of every joint's built-in PD actuator [N m / rad]."""
+    kd: float = 0.5
+    """Derivative gain [N m s / rad]."""
+    friction: float = 1.0
+
+
+@dataclass
+class StartConfig:
+    """How a run's seed perturbs the start pose."""
+
+    position_jitter: float = 0.02
+    """Half-width of the uniform start-position perturbation [m]."""
+    yaw_jitter_deg: float = 3.0
+    """Half-width of the uniform start-yaw perturbation [deg]."""
+
+
+@dataclass
+class SimConfig:
+    """Everything that defines a walk besides terrain, policy and seed."""
+
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    crawl: CrawlConfig = field(default_factory=CrawlConfig)
+    candidates: CandidateConfig = field(default_factory=CandidateConfig)
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)
+    start: StartConfig = field(default_factory=StartConfig)
+    ik_period: float = 0.02
+    planner_period: float = 0.01
+    settle_time: float = 0.3
+    """Standing time before the first step and after a re-placement [s]."""
+    check_period: float = 0.1
+    """How often the run loop checks for the goal and for falls [s]."""

@@ -1,0 +1,150 @@
+"""The walking diagram: one factory (MakeWalkDiagram) built from AddX helpers.
+
+    terrain ─► plant geometry          height map ─► FootholdPlanner ─► CrawlGait
+    CrawlGait ─► FootIK ─► plant desired state (built-in PD actuators)
+    plant contact results + body poses ─► ContactMonitor ◄─ CrawlGait contact_allowed
+    SceneGraph ─► MeshcatVisualizer (optional recording)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.framework import DiagramBuilder
+
+from footdrake.control.ik_system import FootIK
+from footdrake.gait.crawl import CRAWL_ORDER, body_pose_for_step, standing_feet_xy
+from footdrake.gait.gait_system import CrawlGait
+from footdrake.monitor.contact_monitor import ContactMonitor
+from footdrake.planning.planner_system import FootholdPlanner
+from footdrake.planning.policy import FootholdPolicy
+from footdrake.planning.step_planner import PlannerState, PlanningProblem, standing_plan
+from footdrake.robot.kinematics import feet_in_body
+from footdrake.robot.model import BODY_NAME, JOINT_NAMES, legs_inverse_kinematics, urdf_path
+from footdrake.sim.config import PlantConfig, SimConfig
+from footdrake.terrain.heightmap import HeightMap
+from footdrake.terrain.scene import AddTerrain
+from footdrake.terrain.terrain import Terrain
+
+
+def AddQuadruped(plant, config: PlantConfig):
+    """Adds models/quadruped.urdf with PD gains on every actuator; returns the model."""
+    (model,) = Parser(plant).AddModels(str(urdf_path()))
+    # Gains must be set before Finalize, iterating all actuators (DESIGN.md section 6).
+    for index in plant.GetJointActuatorIndices():
+        plant.get_joint_actuator(index).set_controller_gains(
+            PdControllerGains(p=config.kp, d=config.kd))
+    return model
+
+
+@dataclass(frozen=True)
+class StandingPose:
+    """A standing configuration: body pose, footholds and the joint angles between them."""
+
+    p_WB: np.ndarray
+    rpy_WB: np.ndarray
+    p_WF: np.ndarray
+    q_joints: np.ndarray  # (12,) JOINT_NAMES order
+
+
+def standing_pose(terrain: Terrain, xy: np.ndarray, yaw: float, config: SimConfig) -> StandingPose:
+    """The standing pose at ``xy`` facing ``yaw``: feet on the true terrain under the
+    standing stance, body where the gait wants it before the first swing."""
+    feet_xy = standing_feet_xy(np.asarray(xy, float), yaw, config.crawl)
+    p_WF = np.concatenate([feet_xy, terrain.height_at(feet_xy)[:, None]], -1)
+    p_step, rpy = body_pose_for_step(p_WF, CRAWL_ORDER[0], yaw, config.crawl)
+    # Stand centred over the feet (no shift yet); the first step shifts the body.
+    p_WB = np.concatenate([p_WF[:, :2].mean(0), [p_step[2]]])
+    q, _ = legs_inverse_kinematics(feet_in_body(p_WF, p_WB, rpy))
+    return StandingPose(p_WB, rpy, p_WF, q.reshape(12))
+
+
+def set_robot_pose(plant, plant_context, model, pose: StandingPose) -> None:
+    """Puts the robot in ``pose`` at rest."""
+    body = plant.GetBodyByName(BODY_NAME, model)
+    plant.SetFreeBodyPose(plant_context, body,
+                          RigidTransform(RollPitchYaw(pose.rpy_WB), pose.p_WB))
+    for name, angle in zip(JOINT_NAMES, pose.q_joints, strict=True):
+        plant.GetJointByName(name, model).set_angle(plant_context, float(angle))
+    plant.SetVelocities(plant_context, model, np.zeros(plant.num_velocities(model)))
+
+
+@dataclass
+class WalkDiagram:
+    """The built diagram and handles to its systems."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    model: object
+    planner: FootholdPlanner
+    gait: CrawlGait
+    ik: FootIK
+    monitor: ContactMonitor
+    visualizer: object | None
+    terrain: Terrain
+    config: SimConfig
+
+    def initial_planner_state(self, pose: StandingPose, t: float) -> PlannerState:
+        return PlannerState(standing_plan(pose.p_WF, pose.p_WB, pose.rpy_WB, t,
+                                          self.config.settle_time))
+
+
+def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
+                    height_map: HeightMap, goal_xy: np.ndarray, pose: StandingPose,
+                    meshcat=None) -> WalkDiagram:
+    """Builds the closed-loop walking diagram for one run.
+
+    Args:
+      config: plant, gait, candidate, perception and monitor settings.
+      terrain: the true terrain (becomes plant geometry).
+      policy: the foothold policy the planner asks.
+      height_map: the perceived terrain, all the planner knows.
+      goal_xy: where the robot walks to.
+      pose: the initial standing pose (the planner starts from its footholds).
+      meshcat: if given, a MeshcatVisualizer is added (for recordings).
+    """
+    builder = DiagramBuilder()
+    pc = config.plant
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=pc.time_step,
+                             discrete_contact_approximation=pc.discrete_contact_approximation,
+                             contact_model=pc.contact_model), builder)
+    plant.set_name("plant")
+    terrain_ids = AddTerrain(plant, terrain)
+    model = AddQuadruped(plant, pc)
+    plant.Finalize()
+    problem = PlanningProblem(height_map, np.asarray(goal_xy, float), config.crawl,
+                              config.candidates)
+    planner = builder.AddNamedSystem(
+        "foothold_planner",
+        FootholdPlanner(plant, model, policy, problem,
+                        PlannerState(standing_plan(pose.p_WF, pose.p_WB, pose.rpy_WB, 0.0,
+                                                   config.settle_time)),
+                        config.planner_period))
+    gait = builder.AddNamedSystem("crawl_gait", CrawlGait(config.crawl, preview=config.ik_period))
+    ik = builder.AddNamedSystem("foot_ik", FootIK(pose.q_joints, config.ik_period))
+    monitor = builder.AddNamedSystem(
+        "contact_monitor", ContactMonitor(plant, scene_graph, model, terrain_ids, config.monitor))
+    builder.Connect(plant.get_body_poses_output_port(), planner.body_poses_input)
+    builder.Connect(planner.step_plan_output, gait.step_plan_input)
+    builder.Connect(gait.body_pose_output, ik.body_pose_input)
+    builder.Connect(gait.foot_positions_output, ik.foot_positions_input)
+    builder.Connect(ik.desired_state_output, plant.get_desired_state_input_port(model))
+    builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_input)
+    builder.Connect(plant.get_body_poses_output_port(), monitor.body_poses_input)
+    builder.Connect(gait.contact_allowed_output, monitor.contact_allowed_input)
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
+    diagram = builder.Build()
+    diagram.set_name("footdrake_walk")
+    return WalkDiagram(diagram, plant, scene_graph, model, planner, gait, ik, monitor,
+                       visualizer, terrain, config)

@@ -1,0 +1,175 @@
+"""One walk: build the diagram, simulate until the goal or the time limit, report metrics.
+
+The run loop advances the Simulator in short chunks; between chunks it checks the goal
+line and the ContactMonitor's fall flag.  After a fall the robot is re-placed upright in
+its standing pose at its current (x, y), facing the goal, and the run continues (the
+paper's protocol); the fall stays counted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from footdrake.monitor.events import CHANNELS
+from footdrake.planning.registry import make_policy
+from footdrake.sim.config import SimConfig
+from footdrake.sim.diagram import MakeWalkDiagram, WalkDiagram, set_robot_pose, standing_pose
+from footdrake.terrain.builtin import resolve_terrain
+from footdrake.terrain.terrain import Terrain
+
+RECORD_KEYS = ("terrain", "policy", "seed", "reached_goal", "success", "falls", "collisions",
+               "footholds", "failed_actions", "distance_m", "sim_time_s", "wall_time_s",
+               "realtime_factor", "mean_speed_m_s")
+
+
+@dataclass
+class WalkConfig:
+    """One run: plain values only, so parallel workers can receive it."""
+
+    terrain: str = "terrain1"
+    """Built-in terrain name or terrain file."""
+    policy: str = "proposed"
+    model: str | None = None
+    """Model file; None is the bundled default model."""
+    seed: int = 0
+    max_sim_time: float | None = None
+    """Simulated seconds before giving up; None derives it from the terrain length."""
+    html: str | None = None
+    """Save a Meshcat recording here as self-contained HTML."""
+    progress: bool = False
+    sim: SimConfig = field(default_factory=SimConfig)
+
+
+def start_pose_from_seed(terrain: Terrain, seed: int, config: SimConfig):
+    """Start (x, y) and yaw: the terrain's start, perturbed by the run's seed."""
+    rng = np.random.default_rng([seed, 1])
+    xy = np.asarray(terrain.start, float) + rng.uniform(-1, 1, 2) * config.start.position_jitter
+    yaw0 = float(np.arctan2(terrain.direction[1], terrain.direction[0]))
+    yaw = yaw0 + np.radians(rng.uniform(-1, 1) * config.start.yaw_jitter_deg)
+    return xy, yaw
+
+
+def default_max_sim_time(terrain: Terrain, config: SimConfig) -> float:
+    """Time to walk the terrain at 2/3 of the crawl's nominal speed, plus 15 s."""
+    crawl = config.crawl
+    speed = crawl.stride / (4 * crawl.step_duration)
+    return 15.0 + 1.5 * terrain.length / speed
+
+
+def body_xy(walk: WalkDiagram, context) -> np.ndarray:
+    plant_context = walk.plant.GetMyContextFromRoot(context)
+    body = walk.plant.GetBodyByName("body", walk.model)
+    return walk.plant.EvalBodyPoseInWorld(plant_context, body).translation()
+
+
+def replace_after_fall(walk: WalkDiagram, simulator, goal_xy) -> None:
+    """Re-places the robot upright at its current (x, y), facing the goal."""
+    context = simulator.get_mutable_context()
+    t = context.get_time()
+    xy = body_xy(walk, context)[:2]
+    d = np.asarray(goal_xy, float) - xy
+    pose = standing_pose(walk.terrain, xy, float(np.arctan2(d[1], d[0])), walk.config)
+    plant_context = walk.plant.GetMyMutableContextFromRoot(context)
+    set_robot_pose(walk.plant, plant_context, walk.model, pose)
+    planner_context = walk.planner.GetMyMutableContextFromRoot(context)
+    old = walk.planner.get_planner_state(planner_context)
+    new = walk.initial_planner_state(pose, t)
+    walk.planner.set_planner_state(planner_context, replace(
+        new, footholds=old.footholds, failed_actions=old.failed_actions,
+        decisions=old.decisions))
+    walk.ik.reset(walk.ik.GetMyMutableContextFromRoot(context), pose.q_joints, t)
+    walk.monitor.reset_after_fall(walk.monitor.GetMyMutableContextFromRoot(context))
+
+
+@dataclass
+class WalkOutcome:
+    """A finished walk: the record (DESIGN.md ``walk --json``) and timing diagnostics."""
+
+    record: dict
+    decision_latencies_s: list
+    ik_solve_times_s: list
+    ik_failures: int
+    collisions_by_channel: dict
+
+
+def run_walk(config: WalkConfig) -> dict:
+    """Walks one terrain with one policy; returns the DESIGN.md ``walk --json`` record."""
+    return simulate_walk(config).record
+
+
+def simulate_walk(config: WalkConfig) -> WalkOutcome:
+    """Walks one terrain with one policy (see run_walk), keeping diagnostics."""
+    terrain = resolve_terrain(config.terrain)
+    sim = config.sim
+    policy = make_policy(config.policy, terrain=terrain, model_path=config.model, sim=sim)
+    height_map = sim.perception.perceive(terrain, config.seed)
+    xy, yaw = start_pose_from_seed(terrain, config.seed, sim)
+    pose = standing_pose(terrain, xy, yaw, sim)
+    goal = np.asarray(terrain.goal, float)
+    meshcat = None
+    if config.html:
+        from footdrake.sim.recording import new_meshcat
+        meshcat = new_meshcat()
+    walk = MakeWalkDiagram(sim, terrain, policy, height_map, goal, pose, meshcat)
+    simulator = Simulator(walk.diagram)
+    context = simulator.get_mutable_context()
+    set_robot_pose(walk.plant, walk.plant.GetMyMutableContextFromRoot(context), walk.model, pose)
+    if walk.visualizer is not None:
+        walk.visualizer.StartRecording(False)
+    max_t = config.max_sim_time or default_max_sim_time(terrain, sim)
+    bar = None
+    if config.progress:
+        from tqdm import tqdm
+        bar = tqdm(total=round(max_t, 1), unit="sim s", desc=f"{terrain.name}/{config.policy}",
+                   leave=False)
+    start_progress = float(terrain.progress(xy))
+    reached = False
+    wall0 = time.perf_counter()
+    simulator.Initialize()
+    t = 0.0
+    while t < max_t - 1e-9:
+        t = min(t + sim.check_period, max_t)
+        simulator.AdvanceTo(t)
+        if bar is not None:
+            bar.update(round(t - bar.n, 1))
+        if terrain.crossed_goal_line(body_xy(walk, context)):
+            reached = True
+            break
+        metrics = walk.monitor.metrics_output.Eval(walk.monitor.GetMyContextFromRoot(context))
+        if metrics[2] > 0.5:
+            replace_after_fall(walk, simulator, goal)
+    wall = time.perf_counter() - wall0
+    if bar is not None:
+        bar.close()
+    if walk.visualizer is not None:
+        walk.visualizer.StopRecording()
+        walk.visualizer.PublishRecording()
+        from footdrake.sim.recording import save_html
+        save_html(meshcat, config.html)
+    ms = walk.monitor.get_monitor_state(walk.monitor.GetMyContextFromRoot(context))
+    ps = walk.planner.get_planner_state(walk.planner.GetMyContextFromRoot(context))
+    sim_time = context.get_time()
+    distance = float(terrain.progress(body_xy(walk, context))) - start_progress
+    record = {
+        "terrain": terrain.name,
+        "policy": config.policy,
+        "seed": int(config.seed),
+        "reached_goal": bool(reached),
+        "success": bool(reached and ms.falls == 0),
+        "falls": int(ms.falls),
+        "collisions": int(ms.collisions),
+        "footholds": int(ps.footholds),
+        "failed_actions": int(ps.failed_actions),
+        "distance_m": round(distance, 4),
+        "sim_time_s": round(sim_time, 3),
+        "wall_time_s": round(wall, 3),
+        "realtime_factor": round(sim_time / wall, 3) if wall > 0 else None,
+        "mean_speed_m_s": round(distance / sim_time, 4) if sim_time > 0 else 0.0,
+    }
+    return WalkOutcome(record, list(walk.planner.latencies), list(walk.ik.solver.solve_times),
+                       walk.ik.failures,
+                       dict(zip(CHANNELS, ms.collisions_by_channel, strict=True)))
