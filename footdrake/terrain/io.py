@@ -1,0 +1,261 @@
+"""Terrain files (``footdrake-terrain/1``, DESIGN.md section 2): parse, validate, save.
+
+Every problem with a file raises InputError naming the file and the field (for example
+``boxes[3].size``), so the command line reports it in one line.  An optional height grid
+(``"heightmap"``) becomes boxes on load; the grid itself is kept in ``Terrain.extras`` so
+that saving writes it back instead of its boxes.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+from typing import Any
+
+import numpy as np
+
+from footdrake.errors import InputError
+from footdrake.io import atomic_write_text, check_format, load_json
+from footdrake.terrain.terrain import Box, Terrain
+
+FORMAT = "footdrake-terrain/1"
+_REQUIRED = ("format", "name", "start", "goal", "boxes")
+_OPTIONAL = ("description", "heightmap")
+_BOX_KEYS = ("center", "size")
+_HEIGHTMAP_KEYS = ("origin", "resolution", "heights")
+EXTRAS_HEIGHTMAP = "heightmap"
+"""Key of ``Terrain.extras`` holding the original ``"heightmap"`` object of a file."""
+
+
+def _is_number(v: Any) -> bool:
+    # JSON true/false arrive as bool, a subclass of int: they are not numbers here.
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _number(source: str, field: str, v: Any, *, positive: bool = False,
+            nonnegative: bool = False) -> float:
+    if not _is_number(v):
+        raise InputError(source, field, f"expected a number, got {_describe(v)}")
+    x = float(v)
+    if not math.isfinite(x):
+        raise InputError(source, field, f"must be finite, got {v!r}")
+    if positive and not x > 0:
+        raise InputError(source, field, f"must be > 0, got {v!r}")
+    if nonnegative and not x >= 0:
+        raise InputError(source, field, f"must be >= 0, got {v!r}")
+    return x
+
+
+def _vector(source: str, field: str, v: Any, n: int, *, positive: bool = False) -> tuple:
+    if not isinstance(v, list) or len(v) != n:
+        raise InputError(source, field, f"expected a list of {n} numbers, got {_describe(v)}")
+    out = []
+    for i, x in enumerate(v):
+        if not _is_number(x):
+            raise InputError(source, field, f"element {i}: expected a number, got {_describe(x)}")
+        fx = float(x)
+        if not math.isfinite(fx):
+            raise InputError(source, field, f"element {i}: must be finite, got {x!r}")
+        if positive and not fx > 0:
+            raise InputError(source, field, f"element {i}: must be > 0, got {x!r}")
+        out.append(fx)
+    return tuple(out)
+
+
+def _describe(v: Any) -> str:
+    if isinstance(v, bool):
+        return f"boolean {str(v).lower()}"
+    if v is None:
+        return "null"
+    if isinstance(v, list):
+        return f"a list of length {len(v)}"
+    if isinstance(v, dict):
+        return "an object"
+    if isinstance(v, str):
+        return f"string {v!r}"
+    return repr(v)
+
+
+def _check_keys(source: str, prefix: str, obj: dict, allowed: tuple[str, ...]) -> None:
+    for key in obj:
+        if key not in allowed:
+            raise InputError(source, f"{prefix}{key}",
+                             f"unknown key (allowed: {', '.join(allowed)})")
+
+
+def heightmap_to_boxes(origin: tuple[float, float], resolution: float,
+                       heights: np.ndarray) -> tuple[Box, ...]:
+    """Boxes for a height grid: ``heights[iy, ix]`` is the height of the r x r cell centred
+    at ``origin + (ix, iy) * r``; each cell with height > 0 is a column from z = 0, and runs
+    of neighbouring equal-height cells along x merge into one box.  Rows come out in order
+    of iy, runs in order of ix."""
+    h = np.asarray(heights, float)
+    r = float(resolution)
+    x0, y0 = float(origin[0]), float(origin[1])
+    boxes = []
+    for iy in range(h.shape[0]):
+        row = h[iy]
+        # Run boundaries: where the height changes between neighbouring cells.
+        change = np.flatnonzero(np.diff(row) != 0) + 1
+        starts = np.concatenate([[0], change])
+        ends = np.concatenate([change, [row.size]]) - 1
+        for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+            z = float(row[a])
+            if z <= 0:
+                continue
+            boxes.append(Box(center=(x0 + 0.5 * (a + b) * r, y0 + iy * r, 0.5 * z),
+                             size=((b - a + 1) * r, r, z)))
+    return tuple(boxes)
+
+
+def _parse_heightmap(source: str, hm: Any) -> tuple[Box, ...]:
+    if not isinstance(hm, dict):
+        raise InputError(source, "heightmap", f"expected an object, got {_describe(hm)}")
+    _check_keys(source, "heightmap.", hm, _HEIGHTMAP_KEYS)
+    for key in _HEIGHTMAP_KEYS:
+        if key not in hm:
+            raise InputError(source, f"heightmap.{key}", "missing required field")
+    origin = _vector(source, "heightmap.origin", hm["origin"], 2)
+    r = _number(source, "heightmap.resolution", hm["resolution"], positive=True)
+    rows = hm["heights"]
+    if not isinstance(rows, list) or not rows:
+        raise InputError(source, "heightmap.heights",
+                         f"expected a non-empty list of rows, got {_describe(rows)}")
+    width = None
+    for iy, row in enumerate(rows):
+        field = f"heightmap.heights[{iy}]"
+        if not isinstance(row, list) or not row:
+            raise InputError(source, field,
+                             f"expected a non-empty list of numbers, got {_describe(row)}")
+        if width is None:
+            width = len(row)
+        elif len(row) != width:
+            raise InputError(source, field,
+                             f"rows must have equal length: {len(row)} != {width} (row 0)")
+        for ix, v in enumerate(row):
+            _number(source, f"{field}[{ix}]", v, nonnegative=True)
+    return heightmap_to_boxes(origin, r, np.array(rows, float))
+
+
+def terrain_from_dict(d: Any, source: str) -> Terrain:
+    """A Terrain from a parsed terrain document, validated as DESIGN.md section 2.
+
+    Args:
+      d: the parsed JSON document.
+      source: the file name (or other origin) that errors name.
+
+    Raises:
+      InputError(source, field, message) for a wrong format, a missing or unknown key,
+      a non-finite number, a non-positive size, a malformed height grid, or start == goal.
+    """
+    source = str(source)
+    check_format(source, d, FORMAT)
+    _check_keys(source, "", d, _REQUIRED + _OPTIONAL)
+    for key in _REQUIRED:
+        if key not in d:
+            raise InputError(source, key, "missing required field")
+    name = d["name"]
+    if not isinstance(name, str) or not name.strip():
+        raise InputError(source, "name", f"expected a non-empty string, got {_describe(name)}")
+    description = d.get("description", "")
+    if not isinstance(description, str):
+        raise InputError(source, "description", f"expected a string, got {_describe(description)}")
+    start = _vector(source, "start", d["start"], 2)
+    goal = _vector(source, "goal", d["goal"], 2)
+    if start == goal:
+        raise InputError(source, "goal", "must differ from start")
+    raw_boxes = d["boxes"]
+    if not isinstance(raw_boxes, list):
+        raise InputError(source, "boxes", f"expected a list of boxes, got {_describe(raw_boxes)}")
+    boxes = []
+    for i, b in enumerate(raw_boxes):
+        prefix = f"boxes[{i}]"
+        if not isinstance(b, dict):
+            raise InputError(source, prefix, f"expected an object, got {_describe(b)}")
+        _check_keys(source, prefix + ".", b, _BOX_KEYS)
+        for key in _BOX_KEYS:
+            if key not in b:
+                raise InputError(source, f"{prefix}.{key}", "missing required field")
+        boxes.append(Box(center=_vector(source, f"{prefix}.center", b["center"], 3),
+                         size=_vector(source, f"{prefix}.size", b["size"], 3, positive=True)))
+    extras = {}
+    if "heightmap" in d:
+        boxes.extend(_parse_heightmap(source, d["heightmap"]))
+        extras[EXTRAS_HEIGHTMAP] = copy.deepcopy(d["heightmap"])
+    return Terrain(name=name, start=start, goal=goal, boxes=tuple(boxes),
+                   description=description, extras=extras)
+
+
+def load_terrain(path: str | os.PathLike) -> Terrain:
+    """Reads and validates a terrain file; every problem is an InputError naming the file."""
+    return terrain_from_dict(load_json(path), str(path))
+
+
+def _grid_boxes(terrain: Terrain) -> tuple[Box, ...] | None:
+    """The boxes that came from the terrain's height grid, if it still ends with them."""
+    hm = terrain.extras.get(EXTRAS_HEIGHTMAP) if terrain.extras else None
+    if hm is None:
+        return None
+    grid = _parse_heightmap("(terrain extras)", hm)
+    n = len(grid)
+    if n <= len(terrain.boxes) and tuple(terrain.boxes[len(terrain.boxes) - n:]) == grid:
+        return grid
+    return None  # the boxes were edited since loading: save them all, drop the grid
+
+
+def terrain_to_dict(terrain: Terrain) -> dict:
+    """The terrain as a ``footdrake-terrain/1`` document (inverse of terrain_from_dict).
+
+    A terrain loaded with a ``"heightmap"`` is written with that grid plus only the boxes
+    that did not come from it.
+    """
+    grid = _grid_boxes(terrain)
+    explicit = terrain.boxes[:len(terrain.boxes) - len(grid)] if grid is not None else terrain.boxes
+    d: dict = {"format": FORMAT, "name": terrain.name}
+    if terrain.description:
+        d["description"] = terrain.description
+    d["start"] = [float(v) for v in terrain.start]
+    d["goal"] = [float(v) for v in terrain.goal]
+    d["boxes"] = [{"center": [float(v) for v in b.center], "size": [float(v) for v in b.size]}
+                  for b in explicit]
+    if grid is not None:
+        d["heightmap"] = copy.deepcopy(terrain.extras[EXTRAS_HEIGHTMAP])
+    return d
+
+
+def dumps_terrain(d: dict) -> str:
+    """JSON text of a terrain document, one box and one height-grid row per line."""
+    def j(v) -> str:
+        return json.dumps(v, allow_nan=False)
+
+    lines = ["{"]
+    items = list(d.items())
+    for k, (key, value) in enumerate(items):
+        comma = "," if k < len(items) - 1 else ""
+        if key == "boxes" and value:
+            lines.append('  "boxes": [')
+            lines += [f"    {j(b)}" + ("," if i < len(value) - 1 else "")
+                      for i, b in enumerate(value)]
+            lines.append(f"  ]{comma}")
+        elif key == "heightmap" and isinstance(value, dict) and "heights" in value:
+            lines.append('  "heightmap": {')
+            for hk, hv in value.items():
+                if hk != "heights":
+                    lines.append(f"    {j(hk)}: {j(hv)},")
+            rows = value["heights"]
+            lines.append('    "heights": [')
+            lines += [f"      {j(r)}" + ("," if i < len(rows) - 1 else "")
+                      for i, r in enumerate(rows)]
+            lines.append("    ]")
+            lines.append(f"  }}{comma}")
+        else:
+            lines.append(f"  {j(key)}: {j(value)}{comma}")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def save_terrain(terrain: Terrain, path: str | os.PathLike) -> None:
+    """Writes a terrain file atomically (never a half-written file)."""
+    atomic_write_text(path, dumps_terrain(terrain_to_dict(terrain)))
