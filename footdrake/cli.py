@@ -88,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="policies x terrains x runs, with tables and figures")
     e.add_argument("--model", default=None)
-    e.add_argument("--terrains", nargs="+", default=["terrain1", "terrain2", "terrain3", "terrain4"])
+    e.add_argument("--terrains", nargs="+",
+                   default=["terrain1", "terrain2", "terrain3", "terrain4"])
     e.add_argument("--policies", nargs="+", default=["proposed", "lee2006"], choices=POLICIES)
     e.add_argument("--runs", type=_positive_int, default=10)
     e.add_argument("--seed", type=_nonneg_int, default=0, help="run k uses seed SEED + k")

@@ -72,7 +72,8 @@ def leg_inverse_kinematics(p_HF: np.ndarray, knee_sign: np.ndarray | float):
     c2 = (d2 - THIGH_LENGTH**2 - SHANK_LENGTH**2) / (2 * THIGH_LENGTH * SHANK_LENGTH)
     in_reach = (c2 <= 1.0) & (c2 >= -1.0) & (z < 0)
     t2 = np.asarray(knee_sign) * np.arccos(np.clip(c2, -1.0, 1.0))
-    t1 = np.arctan2(-x, r) - np.arctan2(SHANK_LENGTH * np.sin(t2), THIGH_LENGTH + SHANK_LENGTH * np.cos(t2))
+    t1 = np.arctan2(-x, r) - np.arctan2(SHANK_LENGTH * np.sin(t2),
+                                        THIGH_LENGTH + SHANK_LENGTH * np.cos(t2))
     q = np.stack([phi, t1, t2], axis=-1)
     return q, in_reach
 

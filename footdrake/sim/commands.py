@@ -1,0 +1,33 @@
+"""``footdrake walk``: one run, metrics printed and optionally saved."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from footdrake.errors import InputError
+from footdrake.io import atomic_write_json
+from footdrake.sim.walk import WalkConfig, run_walk
+
+
+def _check_output_path(option: str, path: str | None) -> None:
+    if path is None:
+        return
+    parent = Path(path).resolve().parent
+    if not parent.is_dir():
+        raise InputError(option, path, f"folder {parent} does not exist")
+
+
+def run_walk_command(args) -> int:
+    """Runs ``footdrake walk`` (DESIGN.md section 3)."""
+    _check_output_path("--json", args.json)
+    _check_output_path("--html", args.html)
+    if args.model is not None and not Path(args.model).is_file():
+        raise InputError("--model", args.model, "no such file")
+    record = run_walk(WalkConfig(terrain=args.terrain, policy=args.policy, model=args.model,
+                                 seed=args.seed, max_sim_time=args.max_sim_time,
+                                 html=args.html, progress=not args.no_progress))
+    print(json.dumps(record, indent=2))
+    if args.json:
+        atomic_write_json(args.json, record)
+    return 0

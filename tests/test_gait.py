@@ -1,0 +1,101 @@
+"""The crawl's geometry and timing as pure functions with known answers."""
+
+import numpy as np
+import pytest
+
+from footdrake.gait.crawl import (
+    CRAWL_ORDER,
+    CrawlConfig,
+    body_pose_for_step,
+    next_swing_leg,
+    stance_triangle,
+    standing_feet_xy,
+    support_margin,
+    triangle_incenter,
+)
+from footdrake.gait.plan import gait_targets
+from footdrake.gait.swing import swing_apex, swing_position
+from footdrake.planning.candidates import make_candidates
+from footdrake.planning.policy import NominalPolicy
+from footdrake.planning.step_planner import PlannerState, PlanningProblem, next_step, standing_plan
+from footdrake.planning.transition import initial_state
+from footdrake.terrain.heightmap import HeightMap
+from footdrake.terrain.terrain import Box, Terrain
+
+TRI = np.array([[0.0, 0.0], [3.0, 0.0], [0.0, 4.0]])  # 3-4-5 right triangle, inradius 1
+
+
+def test_incenter_and_margin_of_a_345_triangle():
+    c, r = triangle_incenter(TRI)
+    np.testing.assert_allclose(c, [1.0, 1.0], err_msg="incentre of the 3-4-5 triangle is (1, 1)")
+    assert r == pytest.approx(1.0)
+    assert support_margin(c, TRI) == pytest.approx(1.0), "margin at the incentre is the inradius"
+    assert support_margin(np.array([-1.0, 1.0]), TRI) == pytest.approx(-1.0), "outside: negative"
+
+
+def test_crawl_order_cycles_through_every_leg():
+    legs = [CRAWL_ORDER[0]]
+    for _ in range(4):
+        legs.append(next_swing_leg(legs[-1]))
+    assert sorted(legs[:4]) == [0, 1, 2, 3] and legs[4] == legs[0]
+
+
+def test_body_stays_inside_support_triangle_with_margin():
+    cfg = CrawlConfig()
+    feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, cfg), np.zeros(4)]
+    for leg in range(4):
+        p_WB, rpy = body_pose_for_step(feet, leg, 0.0, cfg)
+        m = support_margin(p_WB[:2], stance_triangle(feet, leg))
+        assert m >= cfg.stability_margin - 1e-9, f"body outside the margin when leg {leg} swings"
+        assert p_WB[2] == pytest.approx(cfg.body_height)
+        np.testing.assert_allclose(rpy, 0.0, atol=1e-12, err_msg="flat feet give a level body")
+
+
+def test_body_pitches_nose_up_when_front_feet_are_higher():
+    cfg = CrawlConfig()
+    feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, cfg), [0.04, 0.04, 0.0, 0.0]]
+    _, rpy = body_pose_for_step(feet, 2, 0.0, cfg)
+    assert rpy[1] < 0, "Drake's pitch about +y is nose-down positive: higher front means < 0"
+
+
+def test_swing_clears_a_step_on_its_path():
+    t = Terrain("step", (0, 0), (1, 0), (Box((0.5, 0.0, 0.02), (0.04, 1.0, 0.04)),))
+    hm = HeightMap.from_terrain(t)
+    a, b = np.array([0.4, 0.0, 0.0]), np.array([0.6, 0.0, 0.0])
+    apex = swing_apex(hm, a, b, 0.025)
+    assert apex == pytest.approx(0.065), "apex = 4 cm step + 2.5 cm clearance"
+    path = np.array([swing_position(a, b, apex, s) for s in np.linspace(0, 1, 200)])
+    over = np.abs(path[:, 0] - 0.5) <= 0.02 + 1e-9
+    assert (path[over, 2] >= 0.04 + 0.02).all(), "foot must pass over the step with clearance"
+    np.testing.assert_allclose(path[0], a, atol=1e-12)
+    np.testing.assert_allclose(path[-1], b, atol=1e-12)
+
+
+def test_gait_targets_move_only_the_swing_foot():
+    cfg = CrawlConfig()
+    feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, cfg), np.zeros(4)]
+    hm = HeightMap.from_terrain(Terrain("flat", (0, 0), (2, 0)))
+    ps = PlannerState(standing_plan(feet, np.array([0, 0, 0.105]), np.zeros(3), 0.0, 0.3))
+    problem = PlanningProblem(hm, np.array([2.0, 0.0]), cfg, __import__(
+        "footdrake.planning.candidates", fromlist=["CandidateConfig"]).CandidateConfig())
+    ps = next_step(ps, feet, NominalPolicy(), problem)
+    plan = ps.plan
+    assert plan.swing_leg == CRAWL_ORDER[0] and plan.t_start == pytest.approx(0.3)
+    mid = gait_targets(plan, plan.t_start + cfg.shift_duration + 0.5 * cfg.swing_duration, cfg)
+    moved = np.linalg.norm(mid.p_WF - feet, axis=1) > 1e-9
+    assert moved.tolist() == [i == plan.swing_leg for i in range(4)]
+    assert not mid.contact_allowed[plan.swing_leg], "mid-swing the foot may not touch terrain"
+    end = gait_targets(plan, plan.t_end, cfg)
+    np.testing.assert_allclose(end.p_WF[plan.swing_leg], plan.p_WF_target, atol=1e-12)
+
+
+def test_candidates_grid_and_nominal_policy():
+    cfg = CrawlConfig()
+    feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, cfg), np.zeros(4)]
+    s = initial_state(feet, 0.0, cfg, CRAWL_ORDER[0])
+    hm = HeightMap.from_terrain(Terrain("flat", (0, 0), (2, 0)))
+    c = make_candidates(s, hm, cfg)
+    assert len(c) >= 100, "at least 100 candidates by default"
+    assert c.reachable[c.nominal_index], "the nominal foothold on flat ground is reachable"
+    assert 0 < c.reachable.mean() < 1, "the grid should reach past the leg's workspace"
+    assert NominalPolicy().choose(s, c, hm, np.array([2.0, 0.0])) == c.nominal_index

@@ -1,0 +1,85 @@
+"""The closed-loop walking diagram stepped by the Simulator, and ``footdrake walk``."""
+
+import json
+
+import numpy as np
+import pytest
+
+from footdrake.sim.walk import RECORD_KEYS, WalkConfig, run_walk, simulate_walk
+
+
+def test_robot_stands_three_seconds_without_sagging():
+    from pydrake.systems.analysis import Simulator
+
+    from footdrake.planning.policy import NominalPolicy
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import MakeWalkDiagram, set_robot_pose, standing_pose
+    from footdrake.terrain.builtin import get_builtin
+
+    cfg = SimConfig(settle_time=10.0)  # the planner keeps standing: no step in 3 s
+    terrain = get_builtin("flat")
+    pose = standing_pose(terrain, np.zeros(2), 0.0, cfg)
+    walk = MakeWalkDiagram(cfg, terrain, NominalPolicy(), cfg.perception.perceive(terrain, 0),
+                           np.array(terrain.goal), pose)
+    sim = Simulator(walk.diagram)
+    set_robot_pose(walk.plant, walk.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()),
+                   walk.model, pose)
+    sim.AdvanceTo(3.0)
+    ctx = walk.plant.GetMyContextFromRoot(sim.get_context())
+    p = walk.plant.EvalBodyPoseInWorld(ctx, walk.plant.GetBodyByName("body")).translation()
+    assert pose.p_WB[2] - p[2] < 0.004, f"body sagged {1e3 * (pose.p_WB[2] - p[2]):.1f} mm"
+    assert np.linalg.norm(p[:2] - pose.p_WB[:2]) < 0.003, "standing robot drifted"
+
+
+def test_short_walk_on_flat_makes_progress_without_falling():
+    out = simulate_walk(WalkConfig(terrain="flat", policy="nominal", seed=0, max_sim_time=5.0))
+    r = out.record
+    assert set(r) == set(RECORD_KEYS), "record keys must be DESIGN.md's walk --json keys"
+    assert r["falls"] == 0 and r["collisions"] == 0, f"flat walk should be clean: {r}"
+    assert r["distance_m"] > 0.2, f"5 s of crawl should cover > 20 cm, got {r['distance_m']}"
+    assert r["footholds"] >= 8 and r["failed_actions"] == 0
+    assert out.ik_failures == 0
+    assert r["sim_time_s"] == pytest.approx(5.0)
+
+
+def test_walks_are_reproducible_for_a_seed():
+    a = run_walk(WalkConfig(terrain="flat", policy="nominal", seed=3, max_sim_time=2.0))
+    b = run_walk(WalkConfig(terrain="flat", policy="nominal", seed=3, max_sim_time=2.0))
+    c = run_walk(WalkConfig(terrain="flat", policy="nominal", seed=4, max_sim_time=2.0))
+    drop = ("wall_time_s", "realtime_factor")
+    assert {k: a[k] for k in a if k not in drop} == {k: b[k] for k in b if k not in drop}
+    assert a["distance_m"] != c["distance_m"], "another seed perturbs the start pose"
+
+
+def test_walk_cli_writes_json_and_self_contained_html(run_cli, tmp_path):
+    j, h = tmp_path / "walk.json", tmp_path / "walk.html"
+    p = run_cli("walk", "--terrain", "flat", "--policy", "nominal", "--max-sim-time", "1.5",
+                "--json", j, "--html", h, "--no-progress")
+    assert p.returncode == 0, p.stderr
+    r = json.loads(j.read_text())
+    assert set(r) == set(RECORD_KEYS)
+    html = h.read_text()
+    assert len(html) > 1_000_000, "a recording embeds meshcat's viewer: expect > 1 MB"
+    assert "<script src=\"http" not in html, "the HTML must not load scripts from the network"
+    assert "animation" in html.lower() or "recording" in html.lower()
+
+
+def test_walk_cli_rejects_a_malformed_terrain_file(run_cli, tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "footdrake-terrain/1", "name": "x", "start": [0, 0],
+                               "goal": [1, 0], "boxes": [{"center": [0, 0, 0],
+                                                          "size": [1, -1, 1]}]}))
+    out = tmp_path / "out.json"
+    p = run_cli("walk", "--terrain", bad, "--policy", "nominal", "--json", out)
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("footdrake: error:"), p.stderr
+    assert str(bad) in lines[0] and "boxes[0].size" in lines[0]
+    assert "Traceback" not in p.stderr and not out.exists()
+
+
+def test_walk_cli_rejects_bad_options(run_cli):
+    p = run_cli("walk", "--policy", "nope")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1
+    p = run_cli("walk", "--max-sim-time", "-3")
+    assert p.returncode == 2 and "--max-sim-time" in p.stderr
