@@ -13,7 +13,7 @@ def test_robot_stands_three_seconds_without_sagging():
 
     from footdrake.planning.policy import NominalPolicy
     from footdrake.sim.config import SimConfig
-    from footdrake.sim.diagram import MakeWalkDiagram, set_robot_pose, standing_pose
+    from footdrake.sim.diagram import MakeWalkDiagram, set_walk_pose, standing_pose
     from footdrake.terrain.builtin import get_builtin
 
     cfg = SimConfig(settle_time=10.0)  # the planner keeps standing: no step in 3 s
@@ -22,8 +22,7 @@ def test_robot_stands_three_seconds_without_sagging():
     walk = MakeWalkDiagram(cfg, terrain, NominalPolicy(), cfg.perception.perceive(terrain, 0),
                            np.array(terrain.goal), pose)
     sim = Simulator(walk.diagram)
-    set_robot_pose(walk.plant, walk.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()),
-                   walk.model, pose)
+    set_walk_pose(walk, sim.get_mutable_context(), pose)
     sim.AdvanceTo(3.0)
     ctx = walk.plant.GetMyContextFromRoot(sim.get_context())
     p = walk.plant.EvalBodyPoseInWorld(ctx, walk.plant.GetBodyByName("body")).translation()

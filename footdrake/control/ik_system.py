@@ -10,7 +10,8 @@ from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import SnoptSolver
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.primitives import DiscreteTimeIntegrator, Multiplexer
 
 from footdrake.robot.kinematics import rpy_to_matrix
 from footdrake.robot.model import (
@@ -83,7 +84,7 @@ class FootIKSolver:
 
 
 class FootIK(LeafSystem):
-    """Turns gait targets into desired joint states for the plant's PD actuators.
+    """Turns gait targets into joint velocity commands that reach the IK solution.
 
     .. pydrake_system::
 
@@ -91,53 +92,74 @@ class FootIK(LeafSystem):
         input_ports:
         - body_pose_desired
         - foot_positions_desired
+        - joint_positions_commanded
         output_ports:
-        - desired_state
+        - joint_velocities_desired
 
     ``body_pose_desired`` is (x, y, z, roll, pitch, yaw) of the body, ``foot_positions_desired``
     the 12 coordinates of the four feet's contact points (LF RF LH RH), both for the *next*
     knot: the gait previews its targets one ``period`` ahead.  A periodic discrete update
-    solves IK (FootIKSolver) for that knot every ``period`` seconds; between knots the
-    output interpolates linearly from the previous knot's solution (a first-order hold), so
-    the PD targets are continuous while IK runs at a fraction of the plant rate.
-    ``desired_state`` is [q_d; v_d] in JOINT_NAMES order (the URDF's actuator order).
-    When IK fails the last solution is held and the failure counted.
+    solves IK (FootIKSolver) for that knot every ``period`` seconds and outputs the constant
+    joint velocity that carries ``joint_positions_commanded`` there by the next knot.
+
+    AddFootIK closes that loop with Drake's (C++) DiscreteTimeIntegrator at the plant step:
+    the commanded joint positions then move linearly between knots (a first-order hold) and
+    Python runs once per knot, not once per plant step.  When IK fails the command holds
+    still and the failure is counted.
     """
 
-    def __init__(self, q_initial: np.ndarray, period: float = 0.02, tolerance: float = 1e-4):
+    def __init__(self, period: float = 0.02, plant_time_step: float = 0.002,
+                 tolerance: float = 1e-4):
         super().__init__()
         self._period = period
+        self._h = plant_time_step
         self.solver = FootIKSolver(tolerance)
         self.failures = 0
         self.body_pose_input = self.DeclareVectorInputPort("body_pose_desired", 6)
         self.foot_positions_input = self.DeclareVectorInputPort("foot_positions_desired", 12)
-        # State: q at the current knot (12), q at the next knot (12), the current knot's time.
-        q0 = np.asarray(q_initial, float)
-        self._state_index = self.DeclareDiscreteState(np.concatenate([q0, q0, [0.0]]))
+        self.joint_positions_input = self.DeclareVectorInputPort("joint_positions_commanded", 12)
+        self._state_index = self.DeclareDiscreteState(np.zeros(12))  # the velocity command
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self.UpdateIK)
-        self.desired_state_output = self.DeclareVectorOutputPort(
-            "desired_state", BasicVector(24), self.CalcDesiredState,
-            {self.time_ticket(), self.discrete_state_ticket(self._state_index)})
+        self.joint_velocities_output = self.DeclareStateOutputPort(
+            "joint_velocities_desired", self._state_index)
 
     def UpdateIK(self, context, discrete_state):
-        x = context.get_discrete_state(self._state_index).get_value()
+        v_old = context.get_discrete_state(self._state_index).get_value()
         pose = self.body_pose_input.Eval(context)
         p_WF = self.foot_positions_input.Eval(context).reshape(4, 3)
-        q_now = x[12:24]  # the knot we have reached
+        q_now = self.joint_positions_input.Eval(context)
         q_next, ok = self.solver.solve(pose[:3], pose[3:], p_WF, q_now)
         if not ok:
             self.failures += 1
-            q_next = q_now
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            np.concatenate([q_now, q_next, [context.get_time()]]))
-
-    def CalcDesiredState(self, context, output):
-        x = context.get_discrete_state(self._state_index).get_value()
-        v = (x[12:24] - x[:12]) / self._period
-        dt = min(context.get_time() - x[24], self._period)
-        output.SetFromVector(np.concatenate([x[:12] + v * dt, v]))
+            q_next = q_now + self._h * v_old  # where this step's integration leaves it
+        # The integrator's update at this instant still uses v_old (all discrete updates
+        # read the pre-update context), so v covers the remaining period - h.
+        v = (q_next - q_now - self._h * v_old) / (self._period - self._h)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(v)
 
     def reset(self, context, q: np.ndarray, t: float) -> None:
-        """Holds ``q`` from time ``t`` (after the robot was re-placed)."""
-        context.get_mutable_discrete_state(self._state_index).SetFromVector(
-            np.concatenate([np.asarray(q, float), np.asarray(q, float), [t]]))
+        """Stops the velocity command (after the robot was re-placed)."""
+        context.get_mutable_discrete_state(self._state_index).SetFromVector(np.zeros(12))
+
+
+def AddFootIK(builder, q_initial: np.ndarray, period: float, plant_time_step: float):
+    """Adds FootIK and the C++ hold that turns its velocities into the PD's desired state.
+
+    Returns (ik, integrator, desired_state_port): ``desired_state_port`` outputs
+    [q_d; v_d] in JOINT_NAMES order for ``plant.get_desired_state_input_port(model)``.
+    """
+    ik = builder.AddNamedSystem("foot_ik", FootIK(period, plant_time_step))
+    integrator = builder.AddNamedSystem("joint_command_hold",
+                                        DiscreteTimeIntegrator(12, plant_time_step))
+    mux = builder.AddNamedSystem("desired_state_mux", Multiplexer([12, 12]))
+    builder.Connect(ik.joint_velocities_output, integrator.get_input_port())
+    builder.Connect(integrator.get_output_port(), ik.joint_positions_input)
+    builder.Connect(integrator.get_output_port(), mux.get_input_port(0))
+    builder.Connect(ik.joint_velocities_output, mux.get_input_port(1))
+    ik.q_initial = np.asarray(q_initial, float)
+    return ik, integrator, mux.get_output_port()
+
+
+def set_joint_command(integrator, context, q: np.ndarray) -> None:
+    """Sets the commanded joint positions held by AddFootIK's integrator."""
+    context.SetDiscreteState(np.asarray(q, float))

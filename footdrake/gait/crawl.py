@@ -32,11 +32,9 @@ class CrawlConfig:
     stance_width: float = 0.10
     """Nominal lateral distance of a foot from the body's centre line [m]."""
     shift_duration: float = 0.20
-    swing_duration: float = 0.26
+    swing_duration: float = 0.24
     step_clearance: float = 0.025
     """Swing apex above the highest perceived terrain under the swing path [m]."""
-    touchdown_fraction: float = 0.35
-    """The last fraction of the swing in which the foot descends to its foothold."""
     stability_margin: float = 0.03
     """How far inside the support triangle the body centre stays during a swing [m]."""
     max_body_tilt: float = 0.35

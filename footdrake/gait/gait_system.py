@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from footdrake.gait.crawl import CrawlConfig
-from footdrake.gait.plan import StepPlan, gait_targets
+from footdrake.gait.plan import StepPlan, contact_allowed, gait_targets
 
 
 class CrawlGait(LeafSystem):
@@ -38,26 +38,34 @@ class CrawlGait(LeafSystem):
         self.step_plan_input = self.DeclareAbstractInputPort(
             "step_plan", AbstractValue.Make(_placeholder_plan()))
         deps = {self.time_ticket(), self.step_plan_input.ticket()}
+        # Both IK-facing ports come from one gait_targets() evaluation per time.
+        self._preview_cache = self.DeclareCacheEntry(
+            "preview_targets",
+            ValueProducer(allocate=lambda: AbstractValue.Make(
+                gait_targets(_placeholder_plan(), 0.0, crawl)), calc=self.CalcPreviewTargets),
+            deps)
+        preview_deps = {self._preview_cache.ticket()}
         self.body_pose_output = self.DeclareVectorOutputPort(
-            "body_pose_desired", BasicVector(6), self.CalcBodyPose, deps)
+            "body_pose_desired", BasicVector(6), self.CalcBodyPose, preview_deps)
         self.foot_positions_output = self.DeclareVectorOutputPort(
-            "foot_positions_desired", BasicVector(12), self.CalcFootPositions, deps)
+            "foot_positions_desired", BasicVector(12), self.CalcFootPositions, preview_deps)
         self.contact_allowed_output = self.DeclareVectorOutputPort(
             "contact_allowed", BasicVector(4), self.CalcContactAllowed, deps)
 
-    def _targets(self, context, preview: float):
+    def CalcPreviewTargets(self, context, value):
         plan = self.step_plan_input.Eval(context)
-        return gait_targets(plan, context.get_time() + preview, self._crawl)
+        value.set_value(gait_targets(plan, context.get_time() + self._preview, self._crawl))
 
     def CalcBodyPose(self, context, output):
-        g = self._targets(context, self._preview)
+        g = self._preview_cache.Eval(context)
         output.SetFromVector(np.concatenate([g.p_WB, g.rpy_WB]))
 
     def CalcFootPositions(self, context, output):
-        output.SetFromVector(self._targets(context, self._preview).p_WF.reshape(12))
+        output.SetFromVector(self._preview_cache.Eval(context).p_WF.reshape(12))
 
     def CalcContactAllowed(self, context, output):
-        output.SetFromVector(self._targets(context, 0.0).contact_allowed.astype(float))
+        plan = self.step_plan_input.Eval(context)
+        output.SetFromVector(contact_allowed(plan, context.get_time(), self._crawl).astype(float))
 
 
 def _placeholder_plan() -> StepPlan:

@@ -69,6 +69,27 @@ class GaitTargets:
     contact_allowed: np.ndarray  # (4,) bool: may this foot touch terrain now?
     swing_fraction: float  # -1 when no foot swings
 
+    def __deepcopy__(self, memo):
+        return self  # immutable; see StepPlan.__deepcopy__
+
+
+def swing_fraction(plan: StepPlan, t: float, cfg: CrawlConfig) -> float:
+    """Fraction of the swing done at ``t``, or -1 before the swing (or when standing)."""
+    tau = t - plan.t_start
+    if plan.swing_leg < 0 or tau <= cfg.shift_duration:
+        return -1.0
+    return min((tau - cfg.shift_duration) / cfg.swing_duration, 1.0)
+
+
+def contact_allowed(plan: StepPlan, t: float, cfg: CrawlConfig) -> np.ndarray:
+    """(4,) whether each foot may touch terrain at ``t``: stance feet always; the swing
+    foot during lift-off (first 10 % of the swing) and its touchdown (descent) only."""
+    allowed = np.ones(4, dtype=bool)
+    s = swing_fraction(plan, t, cfg)
+    if s >= 0:
+        allowed[plan.swing_leg] = s < 0.1 or s >= DESCEND_START
+    return allowed
+
 
 def gait_targets(plan: StepPlan, t: float, cfg: CrawlConfig) -> GaitTargets:
     """Body pose and foot targets of ``plan`` at time ``t``."""
@@ -78,12 +99,8 @@ def gait_targets(plan: StepPlan, t: float, cfg: CrawlConfig) -> GaitTargets:
     p_WB = (1 - a) * plan.p_WB_start + a * plan.p_WB_step
     rpy = (1 - a) * plan.rpy_start + a * plan.rpy_step
     p_WF = plan.p_WF.copy()
-    allowed = np.ones(4, dtype=bool)
-    s = -1.0
-    if plan.swing_leg >= 0 and tau > cfg.shift_duration:
-        s = min((tau - cfg.shift_duration) / cfg.swing_duration, 1.0)
+    s = swing_fraction(plan, t, cfg)
+    if s >= 0:
         p_WF[plan.swing_leg] = swing_position(plan.p_WF[plan.swing_leg], plan.p_WF_target,
                                               plan.apex_z, s)
-        # Lift-off (first 10 %) and touchdown (descent) may touch terrain; mid-swing not.
-        allowed[plan.swing_leg] = s < 0.1 or s >= DESCEND_START
-    return GaitTargets(p_WB, rpy, p_WF, allowed, s)
+    return GaitTargets(p_WB, rpy, p_WF, contact_allowed(plan, t, cfg), s)

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-# Phase boundaries as fractions of the swing: rise, travel, descend.
-RISE_END = 0.3
-TRAVEL_START, TRAVEL_END = 0.3, 0.7
-DESCEND_START = 0.7
+# Phase boundaries as fractions of the swing: rise, travel, descend, a third each.  With
+# the default timing (0.24 s swing, IK knots every 40 ms) every boundary is an IK knot, so
+# the joint-space interpolation between knots never cuts the path's corners.
+RISE_END = 1.0 / 3.0
+TRAVEL_START, TRAVEL_END = 1.0 / 3.0, 2.0 / 3.0
+DESCEND_START = 2.0 / 3.0
 
 
 def min_jerk(s) -> np.ndarray:

@@ -42,9 +42,14 @@ class ContactMonitor(LeafSystem):
         - metrics
 
     ``contact_results`` and ``body_poses`` come from the MultibodyPlant, ``contact_allowed``
-    from the gait.  A periodic unrestricted update feeds per-channel contact forces with
+    from the gait.  A periodic discrete update feeds per-channel contact forces with
     terrain to update_monitor(); ``metrics`` is (collisions, falls, fallen) where fallen is
     1.0 from a fall until the simulation loop re-places the robot (reset_after_fall).
+
+    The MonitorState is kept as a discrete-state vector, not abstract state: a discrete
+    update at a plant step shares the plant's contact solve, whereas an unrestricted
+    update invalidates every state-dependent cache in the diagram and makes the plant
+    solve contact twice (measured: half the real-time factor at 250 Hz).
     """
 
     def __init__(self, plant, scene_graph, model, terrain_geometry_ids,
@@ -59,11 +64,11 @@ class ContactMonitor(LeafSystem):
         self.body_poses_input = self.DeclareAbstractInputPort(
             "body_poses", plant.get_body_poses_output_port().Allocate())
         self.contact_allowed_input = self.DeclareVectorInputPort("contact_allowed", 4)
-        self._state_index = self.DeclareAbstractState(AbstractValue.Make(MonitorState.initial()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._cfg.period, 0.0, self.UpdateMonitor)
+        self._state_index = self.DeclareDiscreteState(MonitorState.initial().to_vector())
+        self.DeclarePeriodicDiscreteUpdateEvent(self._cfg.period, 0.0, self.UpdateMonitor)
         self.metrics_output = self.DeclareVectorOutputPort(
             "metrics", BasicVector(3), self.CalcMetrics,
-            {self.abstract_state_ticket(self._state_index)})
+            {self.discrete_state_ticket(self._state_index)})
 
     def channel_forces(self, contact_results) -> np.ndarray:
         """(13,) total terrain contact force per channel."""
@@ -78,24 +83,24 @@ class ContactMonitor(LeafSystem):
                 forces[self._channel[a]] += np.linalg.norm(info.contact_force())
         return forces
 
-    def UpdateMonitor(self, context, state):
+    def UpdateMonitor(self, context, discrete_state):
         forces = self.channel_forces(self.contact_results_input.Eval(context))
         X_WB = self.body_poses_input.Eval(context)[self._body_index]
         rpy = RollPitchYaw(X_WB.rotation()).vector()
-        s = context.get_abstract_state(self._state_index).get_value()
-        new = update_monitor(s, context.get_time(), forces,
+        new = update_monitor(self.get_monitor_state(context), context.get_time(), forces,
                              self.contact_allowed_input.Eval(context) > 0.5,
                              rpy[0], rpy[1], self._cfg)
-        state.get_mutable_abstract_state(self._state_index).set_value(new)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new.to_vector())
 
     def CalcMetrics(self, context, output):
-        s = context.get_abstract_state(self._state_index).get_value()
+        s = self.get_monitor_state(context)
         output.SetFromVector([s.collisions, s.falls, float(s.fallen)])
 
     def get_monitor_state(self, context) -> MonitorState:
-        return context.get_abstract_state(self._state_index).get_value()
+        return MonitorState.from_vector(context.get_discrete_state(self._state_index).get_value())
 
     def reset_after_fall(self, context) -> None:
         """Clears the fallen flag and contact history after the robot was re-placed."""
         s = self.get_monitor_state(context)
-        context.get_mutable_abstract_state(self._state_index).set_value(s.recovered())
+        context.get_mutable_discrete_state(self._state_index).SetFromVector(
+            s.recovered().to_vector())

@@ -36,7 +36,7 @@ class MonitorConfig:
     """How long a change must persist to count [s]."""
     max_tilt_deg: float = 35.0
     """Body roll or pitch beyond this is a fall-over [deg]."""
-    period: float = 0.004
+    period: float = 0.01
     """Monitor update period [s]."""
 
 
@@ -60,6 +60,19 @@ class MonitorState:
     def initial() -> MonitorState:
         n = len(CHANNELS)
         return MonitorState(np.zeros(n, bool), np.full(n, np.nan))
+
+    def to_vector(self) -> np.ndarray:
+        """Packs the state into a vector (the ContactMonitor keeps it as discrete state)."""
+        return np.concatenate([self.on.astype(float), self.pending_since,
+                               [self.collisions, self.falls, float(self.fallen)],
+                               np.asarray(self.collisions_by_channel, float)])
+
+    @staticmethod
+    def from_vector(x: np.ndarray) -> MonitorState:
+        n = len(CHANNELS)
+        return MonitorState(x[:n] > 0.5, np.array(x[n:2 * n]), int(x[2 * n]),
+                            int(x[2 * n + 1]), bool(x[2 * n + 2] > 0.5),
+                            tuple(int(v) for v in x[2 * n + 3:]))
 
     def recovered(self) -> MonitorState:
         """The state after the robot was re-placed: counts kept, contacts forgotten."""

@@ -22,15 +22,20 @@ class FootholdPlanner(LeafSystem):
         output_ports:
         - step_plan
 
-    The plan lives in abstract state (a PlannerState).  A periodic unrestricted update
-    checks whether the current step has ended; if so it reads where the feet are (from the
-    plant's ``body_poses``), and next_step() builds the candidates, asks the policy and
-    writes the next StepPlan, which ``step_plan`` outputs to the gait.
+    The plan lives in abstract state (a PlannerState).  A periodic unrestricted update,
+    ticking once per step (``period`` = the crawl's step duration, from ``offset``), closes
+    the step that has ended: it reads where the feet are (from the plant's ``body_poses``),
+    and next_step() builds the candidates, asks the policy and writes the next StepPlan,
+    which ``step_plan`` outputs to the gait.  Ticking only at step boundaries matters: every
+    unrestricted update invalidates the whole diagram's state-dependent caches, the plant's
+    contact solve included.
     """
 
     def __init__(self, plant, model, policy: FootholdPolicy, problem: PlanningProblem,
-                 initial: PlannerState, period: float = 0.01):
+                 initial: PlannerState, period: float, offset: float = 0.0):
         super().__init__()
+        self._period = period
+        self._offset = offset
         self._policy = policy
         self._problem = problem
         self.latencies: list[float] = []
@@ -39,10 +44,15 @@ class FootholdPlanner(LeafSystem):
         self.body_poses_input = self.DeclareAbstractInputPort(
             "body_poses", plant.get_body_poses_output_port().Allocate())
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self.UpdatePlan)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self.UpdatePlan)
         self.step_plan_output = self.DeclareAbstractOutputPort(
             "step_plan", lambda: AbstractValue.Make(initial.plan), self.CalcStepPlan,
             {self.abstract_state_ticket(self._state_index)})
+
+    def next_tick_after(self, t: float) -> float:
+        """The first planner tick at or after ``t`` (re-placements end their standing there)."""
+        k = np.ceil((t - self._offset) / self._period - 1e-9)
+        return float(self._offset + max(k, 0) * self._period)
 
     @property
     def policy(self) -> FootholdPolicy:

@@ -44,9 +44,9 @@ class SimConfig:
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     start: StartConfig = field(default_factory=StartConfig)
-    ik_period: float = 0.02
-    planner_period: float = 0.01
-    settle_time: float = 0.3
+    ik_period: float = 0.04
+    """IK knot spacing [s]; the crawl's phase durations are multiples of it."""
+    settle_time: float = 0.32
     """Standing time before the first step and after a re-placement [s]."""
     check_period: float = 0.1
     """How often the run loop checks for the goal and for falls [s]."""

@@ -18,7 +18,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import DiagramBuilder
 
-from footdrake.control.ik_system import FootIK
+from footdrake.control.ik_system import AddFootIK, FootIK, set_joint_command
 from footdrake.gait.crawl import CRAWL_ORDER, body_pose_for_step, standing_feet_xy
 from footdrake.gait.gait_system import CrawlGait
 from footdrake.monitor.contact_monitor import ContactMonitor
@@ -65,6 +65,15 @@ def standing_pose(terrain: Terrain, xy: np.ndarray, yaw: float, config: SimConfi
     return StandingPose(p_WB, rpy, p_WF, q.reshape(12))
 
 
+def set_walk_pose(walk, root_context, pose: StandingPose) -> None:
+    """Puts the robot in ``pose`` at rest and makes the joint command hold it."""
+    set_robot_pose(walk.plant, walk.plant.GetMyMutableContextFromRoot(root_context), walk.model,
+                   pose)
+    set_joint_command(walk.joint_command,
+                      walk.joint_command.GetMyMutableContextFromRoot(root_context), pose.q_joints)
+    walk.ik.reset(walk.ik.GetMyMutableContextFromRoot(root_context), pose.q_joints, 0.0)
+
+
 def set_robot_pose(plant, plant_context, model, pose: StandingPose) -> None:
     """Puts the robot in ``pose`` at rest."""
     body = plant.GetBodyByName(BODY_NAME, model)
@@ -86,14 +95,14 @@ class WalkDiagram:
     planner: FootholdPlanner
     gait: CrawlGait
     ik: FootIK
+    joint_command: object  # the DiscreteTimeIntegrator holding the PD's desired positions
     monitor: ContactMonitor
     visualizer: object | None
     terrain: Terrain
     config: SimConfig
 
-    def initial_planner_state(self, pose: StandingPose, t: float) -> PlannerState:
-        return PlannerState(standing_plan(pose.p_WF, pose.p_WB, pose.rpy_WB, t,
-                                          self.config.settle_time))
+    def initial_planner_state(self, pose: StandingPose, t: float, duration: float) -> PlannerState:
+        return PlannerState(standing_plan(pose.p_WF, pose.p_WB, pose.rpy_WB, t, duration))
 
 
 def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
@@ -127,16 +136,16 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
         FootholdPlanner(plant, model, policy, problem,
                         PlannerState(standing_plan(pose.p_WF, pose.p_WB, pose.rpy_WB, 0.0,
                                                    config.settle_time)),
-                        config.planner_period))
+                        period=config.crawl.step_duration, offset=config.settle_time))
     gait = builder.AddNamedSystem("crawl_gait", CrawlGait(config.crawl, preview=config.ik_period))
-    ik = builder.AddNamedSystem("foot_ik", FootIK(pose.q_joints, config.ik_period))
+    ik, hold, desired_state = AddFootIK(builder, pose.q_joints, config.ik_period, pc.time_step)
     monitor = builder.AddNamedSystem(
         "contact_monitor", ContactMonitor(plant, scene_graph, model, terrain_ids, config.monitor))
     builder.Connect(plant.get_body_poses_output_port(), planner.body_poses_input)
     builder.Connect(planner.step_plan_output, gait.step_plan_input)
     builder.Connect(gait.body_pose_output, ik.body_pose_input)
     builder.Connect(gait.foot_positions_output, ik.foot_positions_input)
-    builder.Connect(ik.desired_state_output, plant.get_desired_state_input_port(model))
+    builder.Connect(desired_state, plant.get_desired_state_input_port(model))
     builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_input)
     builder.Connect(plant.get_body_poses_output_port(), monitor.body_poses_input)
     builder.Connect(gait.contact_allowed_output, monitor.contact_allowed_input)
@@ -146,5 +155,5 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
             builder, scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration))
     diagram = builder.Build()
     diagram.set_name("footdrake_walk")
-    return WalkDiagram(diagram, plant, scene_graph, model, planner, gait, ik, monitor,
+    return WalkDiagram(diagram, plant, scene_graph, model, planner, gait, ik, hold, monitor,
                        visualizer, terrain, config)

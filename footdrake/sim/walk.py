@@ -17,7 +17,7 @@ from pydrake.systems.analysis import Simulator
 from footdrake.monitor.events import CHANNELS
 from footdrake.planning.registry import make_policy
 from footdrake.sim.config import SimConfig
-from footdrake.sim.diagram import MakeWalkDiagram, WalkDiagram, set_robot_pose, standing_pose
+from footdrake.sim.diagram import MakeWalkDiagram, WalkDiagram, set_walk_pose, standing_pose
 from footdrake.terrain.builtin import resolve_terrain
 from footdrake.terrain.terrain import Terrain
 
@@ -73,15 +73,15 @@ def replace_after_fall(walk: WalkDiagram, simulator, goal_xy) -> None:
     xy = body_xy(walk, context)[:2]
     d = np.asarray(goal_xy, float) - xy
     pose = standing_pose(walk.terrain, xy, float(np.arctan2(d[1], d[0])), walk.config)
-    plant_context = walk.plant.GetMyMutableContextFromRoot(context)
-    set_robot_pose(walk.plant, plant_context, walk.model, pose)
+    set_walk_pose(walk, context, pose)
     planner_context = walk.planner.GetMyMutableContextFromRoot(context)
     old = walk.planner.get_planner_state(planner_context)
-    new = walk.initial_planner_state(pose, t)
+    # Stand at least settle_time, until the planner's next tick.
+    new = walk.initial_planner_state(pose, t, walk.planner.next_tick_after(
+        t + walk.config.settle_time) - t)
     walk.planner.set_planner_state(planner_context, replace(
         new, footholds=old.footholds, failed_actions=old.failed_actions,
         decisions=old.decisions))
-    walk.ik.reset(walk.ik.GetMyMutableContextFromRoot(context), pose.q_joints, t)
     walk.monitor.reset_after_fall(walk.monitor.GetMyMutableContextFromRoot(context))
 
 
@@ -117,7 +117,7 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
     walk = MakeWalkDiagram(sim, terrain, policy, height_map, goal, pose, meshcat)
     simulator = Simulator(walk.diagram)
     context = simulator.get_mutable_context()
-    set_robot_pose(walk.plant, walk.plant.GetMyMutableContextFromRoot(context), walk.model, pose)
+    set_walk_pose(walk, context, pose)
     if walk.visualizer is not None:
         walk.visualizer.StartRecording(False)
     max_t = config.max_sim_time or default_max_sim_time(terrain, sim)
