@@ -76,10 +76,10 @@ def test_recovered_state_keeps_counts():
 
 
 def _standing_diagram(terrain, pose_override=None, duration=0.5):
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 
     from footdrake.monitor.contact_monitor import ContactMonitor
     from footdrake.sim.config import SimConfig
@@ -123,9 +123,9 @@ def _lf_shank_capsule_centre():
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
 
+    from footdrake.robot.model import urdf_path
     from footdrake.sim.config import SimConfig
     from footdrake.sim.diagram import set_robot_pose, standing_pose
-    from footdrake.robot.model import urdf_path
     from footdrake.terrain.terrain import Terrain
 
     plant = MultibodyPlant(0.0)
