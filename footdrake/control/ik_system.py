@@ -53,6 +53,7 @@ class FootIKSolver:
             for f in FOOT_FRAMES
         ]
         self._reg = regularization
+        self._Q = 2 * regularization * np.eye(12)
         self._cost = self._ik.get_mutable_prog().AddQuadraticErrorCost(
             regularization * np.eye(12), np.zeros(12), self._q)
         self._solver = SnoptSolver()
@@ -75,7 +76,7 @@ class FootIKSolver:
         x_guess[self._order] = q_guess
         # Quadratic error cost: reg * |x - x_ref|^2 = x'Qx/2 + b'x + c with Q = 2 reg I.
         self._cost.evaluator().UpdateCoefficients(
-            2 * self._reg * np.eye(12), -2 * self._reg * x_ref, self._reg * x_ref @ x_ref)
+            self._Q, -2 * self._reg * x_ref, self._reg * x_ref @ x_ref)
         t0 = time.perf_counter()
         result = self._solver.Solve(self._ik.prog(), x_guess)
         self.solve_times.append(time.perf_counter() - t0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RollPitchYaw
@@ -56,8 +58,10 @@ class ContactMonitor(LeafSystem):
                  config: MonitorConfig | None = None):
         super().__init__()
         self._cfg = config or MonitorConfig()
-        self._channel = robot_geometry_channels(plant, scene_graph, model)
-        self._terrain = set(terrain_geometry_ids)
+        # Keyed by the ids' integer values: hashing a GeometryId object costs more.
+        self._channel = {gid.get_value(): ch for gid, ch in
+                         robot_geometry_channels(plant, scene_graph, model).items()}
+        self._terrain = {gid.get_value() for gid in terrain_geometry_ids}
         self._body_index = int(plant.GetBodyByName(BODY_NAME, model).index())
         self.contact_results_input = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
@@ -72,16 +76,22 @@ class ContactMonitor(LeafSystem):
 
     def channel_forces(self, contact_results) -> np.ndarray:
         """(13,) total terrain contact force per channel."""
-        forces = np.zeros(len(CHANNELS))
+        forces = [0.0] * len(CHANNELS)
+        channel, terrain = self._channel, self._terrain
         for i in range(contact_results.num_point_pair_contacts()):
             info = contact_results.point_pair_contact_info(i)
             pair = info.point_pair()
-            a, b = pair.id_A, pair.id_B
-            if a in self._terrain and b in self._channel:
-                forces[self._channel[b]] += np.linalg.norm(info.contact_force())
-            elif b in self._terrain and a in self._channel:
-                forces[self._channel[a]] += np.linalg.norm(info.contact_force())
-        return forces
+            a, b = pair.id_A.get_value(), pair.id_B.get_value()
+            if a in terrain:
+                ch = channel.get(b)
+            elif b in terrain:
+                ch = channel.get(a)
+            else:
+                continue
+            if ch is not None:
+                fx, fy, fz = info.contact_force()
+                forces[ch] += math.sqrt(fx * fx + fy * fy + fz * fz)
+        return np.array(forces)
 
     def UpdateMonitor(self, context, discrete_state):
         forces = self.channel_forces(self.contact_results_input.Eval(context))

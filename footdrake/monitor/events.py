@@ -90,14 +90,16 @@ def update_monitor(state: MonitorState, t: float, forces: np.ndarray,
       forces: (13,) total contact force magnitude with terrain per channel [N].
       contact_allowed: (4,) whether each foot may touch terrain now.
     """
-    want_on = forces > cfg.on_force
-    want_off = forces < cfg.off_force
-    changing = np.where(state.on, want_off, want_on)
-    pending = np.where(changing, np.where(np.isnan(state.pending_since), t,
-                                          state.pending_since), np.nan)
+    on = state.on
+    changing = np.where(on, forces < cfg.off_force, forces > cfg.on_force)
+    # fmin keeps the earliest start of a pending change (fmin(nan, t) is t).
+    pending = np.where(changing, np.fmin(state.pending_since, t), np.nan)
     flip = changing & (t - pending >= cfg.debounce - 1e-9)
-    rising = flip & ~state.on
-    on = state.on ^ flip
+    tilted = max(abs(roll), abs(pitch)) > np.radians(cfg.max_tilt_deg)
+    if not flip.any() and not tilted:  # the common case: nothing changes
+        return replace(state, pending_since=pending)
+    rising = flip & ~on
+    on = on ^ flip
     pending = np.where(flip, np.nan, pending)
     forbidden = np.ones(len(CHANNELS), bool)
     forbidden[FOOT_CHANNELS] = ~np.asarray(contact_allowed, bool)
@@ -105,7 +107,6 @@ def update_monitor(state: MonitorState, t: float, forces: np.ndarray,
     by_channel = tuple(int(c) + int(e) for c, e in zip(state.collisions_by_channel, new_events,
                                                           strict=True))
     collisions = state.collisions + int(new_events.sum())
-    tilt = np.degrees(max(abs(roll), abs(pitch)))
-    fall_now = (tilt > cfg.max_tilt_deg or bool(on[BODY_CHANNEL])) and not state.fallen
+    fall_now = (tilted or bool(on[BODY_CHANNEL])) and not state.fallen
     return MonitorState(on, pending, collisions, state.falls + int(fall_now),
                         state.fallen or fall_now, by_channel)
