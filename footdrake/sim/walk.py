@@ -119,6 +119,8 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
     context = simulator.get_mutable_context()
     set_walk_pose(walk, context, pose)
     if walk.visualizer is not None:
+        from footdrake.sim.recording import decorate_scene
+        decorate_scene(meshcat, terrain)
         walk.visualizer.StartRecording(False)
     max_t = config.max_sim_time or default_max_sim_time(terrain, sim)
     bar = None

@@ -68,78 +68,32 @@ def _reported_as(option: str, path: str):
         raise InputError(option, path, f"cannot write: {e.strerror or e}") from None
 
 
-def standing_pose(terrain: Terrain):
-    """The robot standing at the terrain's start, facing the goal.
-
-    Feet at ``standing_feet_xy`` on the terrain surface, the body level at
-    ``CrawlConfig.body_height`` above their mean height; joint angles by closed-form IK.
-
-    Returns:
-      (p_WB (3,), yaw, q (4, 3) joint angles in LEGS x JOINTS_PER_LEG order).
-    """
-    from footdrake.gait.crawl import CrawlConfig, standing_feet_xy
-    from footdrake.robot.kinematics import feet_in_body
-    from footdrake.robot.model import legs_inverse_kinematics
-
-    cfg = CrawlConfig()
-    d = terrain.direction
-    yaw = float(np.arctan2(d[1], d[0]))
-    start = np.asarray(terrain.start, float)
-    feet_xy = standing_feet_xy(start, yaw, cfg)
-    p_WF = np.column_stack([feet_xy, terrain.height_at(feet_xy)])
-    p_WB = np.array([start[0], start[1], p_WF[:, 2].mean() + cfg.body_height])
-    p_BF = feet_in_body(p_WF, p_WB, np.array([0.0, 0.0, yaw]))
-    q, _ = legs_inverse_kinematics(p_BF)
-    return p_WB, yaw, q
-
-
 def render_html(terrain: Terrain) -> str:
     """The terrain and the robot standing at its start in Meshcat, as self-contained HTML
     (``Meshcat.StaticHtml()``)."""
-    from pydrake.geometry import Box as BoxShape
-    from pydrake.geometry import MeshcatVisualizer, Rgba, StartMeshcat
-    from pydrake.math import RigidTransform, RollPitchYaw
-    from pydrake.multibody.parsing import Parser
+    from pydrake.geometry import MeshcatVisualizer
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
 
-    from footdrake.robot.model import BODY_NAME, JOINTS_PER_LEG, LEGS, urdf_path
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import AddQuadruped, set_robot_pose, standing_pose
+    from footdrake.sim.recording import decorate_scene, new_meshcat
     from footdrake.terrain.scene import AddTerrain
 
+    config = SimConfig()
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.002)
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=config.plant.time_step)
     AddTerrain(plant, terrain)
-    Parser(plant).AddModels(str(urdf_path()))
+    model = AddQuadruped(plant, config.plant)
     plant.Finalize()
-    meshcat = StartMeshcat()
+    meshcat = new_meshcat()
     MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat)
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-
-    p_WB, yaw, q = standing_pose(terrain)
-    plant.SetFreeBodyPose(plant_context, plant.GetBodyByName(BODY_NAME),
-                          RigidTransform(RollPitchYaw(0.0, 0.0, yaw), p_WB))
-    for i, leg in enumerate(LEGS):
-        for j, joint in enumerate(JOINTS_PER_LEG):
-            plant.GetJointByName(f"{leg}_{joint}").set_angle(plant_context, float(q[i, j]))
-
-    # The goal line: a thin green strip on the ground, across the walking direction.
     d = terrain.direction
-    lo, hi = terrain.bounds_xy(margin=0.1)
-    width = float(np.hypot(*(hi - lo)))
-    goal = np.asarray(terrain.goal, float)
-    meshcat.SetObject("/footdrake/goal_line", BoxShape(0.01, width, 0.002),
-                      Rgba(0.1, 0.7, 0.2, 0.8))
-    meshcat.SetTransform("/footdrake/goal_line", RigidTransform(
-        RollPitchYaw(0.0, 0.0, float(np.arctan2(d[1], d[0]))), [goal[0], goal[1], 0.001]))
-
-    # Meshcat's default grid and axes would cut through the ground and the robot.
-    meshcat.SetProperty("/Grid", "visible", False)
-    meshcat.SetProperty("/Axes", "visible", False)
+    pose = standing_pose(terrain, np.asarray(terrain.start, float),
+                         float(np.arctan2(d[1], d[0])), config)
+    set_robot_pose(plant, plant.GetMyMutableContextFromRoot(context), model, pose)
+    decorate_scene(meshcat, terrain)
     diagram.ForcedPublish(context)
-    middle = 0.5 * (np.asarray(terrain.start, float) + goal)
-    target = np.array([middle[0], middle[1], 0.0])
-    camera = target + np.array([-0.6 * terrain.length - 0.5, -1.2, 1.0])
-    meshcat.SetCameraPose(camera, target)
     return meshcat.StaticHtml()
