@@ -442,3 +442,59 @@ def test_integration_jobs_1_and_2_identical_summary(evaluated, tmp_path):
            for r in json.loads((evaluated / "runs.json").read_text())]
     assert strip == ref, "run records (besides wall times) differ between job counts"
 
+
+
+# ---------------------------------------------------------------- reproduce (wiring)
+
+
+def test_reproduce_protocol_wiring(tmp_path, monkeypatch, capsys):
+    """The protocol's constants and file flow, with every stage stubbed (the stages
+    themselves are tested in their own files)."""
+    import footdrake.experiment.commands as cmd
+    import footdrake.experts.collect as collect
+    import footdrake.experts.io as eio
+    import footdrake.learning.model as lm
+    from footdrake.terrain.builtin import training_terrain_names
+
+    calls = {}
+
+    def fake_collect(terrains, count, seed, **kw):
+        calls["collect"] = ([t.name for t in terrains], count, seed)
+        return ["demo"] * count
+
+    def fake_save(obj, path):
+        Path(path).write_text(json.dumps({"stub": len(obj) if isinstance(obj, list) else 1}))
+
+    def fake_evaluate(**kw):
+        calls["evaluate"] = kw
+        Path(kw["out_dir"], "tables.md").write_text("tables\n")
+        return {"config": {}, "rows": []}
+
+    monkeypatch.setattr(collect, "collect_oracle_demonstrations", fake_collect)
+    monkeypatch.setattr(eio, "save_demos", fake_save)
+    monkeypatch.setattr(eio, "load_demos", lambda p: ["demo"] * 29)
+    monkeypatch.setattr(lm, "train", lambda demos, config, source=None: "model")
+    monkeypatch.setattr(lm, "save_model", fake_save)
+    monkeypatch.setattr(lm, "load_model", lambda p: "model")
+    monkeypatch.setattr("footdrake.learning.commands.summary_lines", lambda m: ["stub"])
+    monkeypatch.setattr(cmd, "evaluate", fake_evaluate)
+
+    out = tmp_path / "rep"
+    args = types.SimpleNamespace(out=str(out), jobs=2, runs=3, no_progress=True)
+    assert cmd.run_reproduce_command(args) == 0
+    names, count, seed = calls["collect"]
+    assert names == list(training_terrain_names()) and count == 29 and seed == 0
+    assert not set(names) & {"terrain1", "terrain2", "terrain3", "terrain4"}
+    kw = calls["evaluate"]
+    assert list(kw["policies"]) == ["proposed", "lee2006", "ranking", "expert", "nominal"]
+    assert list(kw["terrains"]) == ["terrain1", "terrain2", "terrain3", "terrain4"]
+    assert (kw["runs"], kw["seed"], kw["jobs"], kw["max_sim_time"]) == (3, 0, 2, None)
+    assert kw["model"] == str(out / "model.json") and Path(kw["out_dir"]) == out
+    assert (out / "demos.json").is_file() and (out / "model.json").is_file()
+    text = capsys.readouterr().out
+    assert "[1/3]" in text and "[2/3]" in text and "[3/3]" in text and "wall time" in text
+    # a rerun reuses the demonstrations and the model
+    calls.clear()
+    assert cmd.run_reproduce_command(args) == 0
+    assert "collect" not in calls and "evaluate" in calls
+    assert "reusing" in capsys.readouterr().out

@@ -56,8 +56,9 @@ def run_reproduce_command(args) -> int:
     A rerun with the same ``--out`` reuses demos.json and model.json if present and
     resumes the evaluation (see ``evaluate``).
     """
+    from footdrake.experts.collect import collect_oracle_demonstrations
     from footdrake.experts.io import load_demos, save_demos
-    from footdrake.experts.oracle import collect_oracle_demonstrations
+    from footdrake.learning.commands import summary_lines
     from footdrake.learning.model import TrainConfig, load_model, save_model, train
     from footdrake.terrain.builtin import resolve_terrain, training_terrain_names
 
@@ -76,8 +77,8 @@ def run_reproduce_command(args) -> int:
         t0 = _stage(1, 3, f"demonstrations: {REPRODUCE_DEMONSTRATIONS} oracle choices on "
                           f"the training terrains {', '.join(names)}")
         demos = collect_oracle_demonstrations(
-            [resolve_terrain(n) for n in names], count=REPRODUCE_DEMONSTRATIONS,
-            seed=REPRODUCE_DEMO_SEED)
+            [resolve_terrain(n, option="--terrains") for n in names],
+            count=REPRODUCE_DEMONSTRATIONS, seed=REPRODUCE_DEMO_SEED)
         save_demos(demos, demos_path)
         _done(t0, f"{len(demos)} demonstrations -> {demos_path}")
 
@@ -87,11 +88,14 @@ def run_reproduce_command(args) -> int:
         _done(t0, "model loaded")
     else:
         t0 = _stage(2, 3, "training: templates, ranking (eq. 6) and value functions (eq. 7)")
-        save_model(train(demos, TrainConfig()), model_path)
+        model = train(demos, TrainConfig(), source=str(demos_path))
+        save_model(model, model_path)
+        for line in summary_lines(model):
+            print(f"      {line}")
         _done(t0, f"model -> {model_path}")
 
     t0 = _stage(3, 3, f"evaluation: {', '.join(REPRODUCE_POLICIES)} on "
-                      f"{', '.join(TEST_TERRAINS)}, {args.runs} runs each, "
+                      f"{', '.join(TEST_TERRAINS)}, {args.runs} run(s) each, "
                       f"{args.jobs} job(s)")
     evaluate(model=str(model_path), terrains=TEST_TERRAINS, policies=REPRODUCE_POLICIES,
              runs=args.runs, seed=REPRODUCE_EVAL_SEED, jobs=args.jobs, html_dir=None,

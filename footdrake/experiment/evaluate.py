@@ -398,7 +398,7 @@ def write_outputs(records: list[dict], summary: dict, out_dir: str | os.PathLike
     cfg = summary["config"]
     atomic_write_text(out / "tables.md", tables_markdown(
         summary["rows"], policies=cfg["policies"],
-        title=f"footdrake evaluation: {cfg['runs']} runs per terrain and policy, "
+        title=f"footdrake evaluation: {cfg['runs']} run(s) per terrain and policy, "
               f"seeds {cfg['seed']}..{cfg['seed'] + cfg['runs'] - 1}"))
     plot_counts(records, "collisions", out / "collisions.png")
     plot_counts(records, "falls", out / "falls.png")

@@ -202,7 +202,8 @@ def tables_markdown(
     for number, metric, table_title in PAPER_TABLES:
         heading = f"## Table {number}. {table_title}"
         if metric == "success_rate" and uniform_runs and run_counts:
-            heading += f" (out of {next(iter(run_counts))} runs)"
+            n = next(iter(run_counts))
+            heading += f" (out of {n} run{'s' if n != 1 else ''})"
         header = ["Terrain"] + [POLICY_LABELS.get(p, p) for p in columns]
         show_decrement = with_decrement and metric in decrement_metrics
         if show_decrement:
