@@ -23,10 +23,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from footdrake.gait.crawl import CrawlConfig, stance_triangle, support_margin
-from footdrake.gait.swing import swing_apex
-from footdrake.learning.features import step_edge_distance
+from footdrake.learning.features import fast_max_along_segments, step_edge_distance
 from footdrake.planning.state import RobotState, StateBatch
-from footdrake.robot.kinematics import feet_reachable
+from footdrake.robot.kinematics import rpy_to_matrix
+from footdrake.robot.model import (
+    FOOT_RADIUS,
+    JOINT_LIMITS,
+    KNEE_SIGN,
+    SHANK_LENGTH,
+    THIGH_LENGTH,
+    leg_inverse_kinematics,
+    p_BH,
+)
 from footdrake.terrain.heightmap import HeightMap
 
 REWARD_TERMS: tuple[str, ...] = ("progress", "swing_collision", "edge_collision", "fall_risk",
@@ -85,23 +93,27 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
 
     # Swing collision.  The gait's swing (gait/swing.py) is box-shaped: the foot rises
     # straight up to an apex step_clearance above the highest perceived terrain under the
-    # path (swing_apex), travels at the apex and descends straight onto the foothold.
+    # path (swing_apex, corridor half width 2 cm), travels at the apex and descends
+    # straight onto the foothold.
     # Where the path crosses terrain higher than its lower end (a step riser, a box), the
     # foot must really be at the apex above the start, the middle and the end of the path,
     # from the body pose held during the swing; if the leg cannot get there (Table 1 joint
     # limits, full extension), it will strike the terrain.  Where it does not (flat ground,
     # one level), a lower apex is harmless and no collision is predicted.
     a = state.p_WF[leg]
-    a_all = np.broadcast_to(a, (n, 3))
-    top = height_map.max_along_segments(a_all[:, :2], p[:, :2], w.swing_half_width)
+    # The highest point the foot must clear, as gait.swing.swing_apex computes it (the
+    # terrain under the path and both ends; tests check the two agree), with the fast
+    # look-up.  An obstacle when it stands above the lower end of the path (terrain in the
+    # way, or a riser between the two ends).
+    top = np.maximum(fast_max_along_segments(height_map, np.broadcast_to(a[:2], (n, 2)),
+                                             p[:, :2], w.swing_half_width),
+                     np.maximum(a[2], p[:, 2]))
+    apex_z = top + crawl.step_clearance
     obstacle = top > np.minimum(a[2], p[:, 2]) + w.swing_obstacle_tolerance
-    apex_z = swing_apex(height_map, a_all, p, crawl.step_clearance, w.swing_half_width)
     s = np.array([0.0, 0.5, 1.0])
-    pts_xy = a_all[:, None, :2] + s[:, None] * (p[:, :2] - a_all[:, :2])[:, None, :]
+    pts_xy = a[None, None, :2] + s[:, None] * (p[:, None, :2] - a[:2])  # (n, 3, 2)
     pts = np.concatenate([pts_xy, np.broadcast_to(apex_z[:, None, None], (n, 3, 1))], -1)
-    four = np.broadcast_to(pts.reshape(-1, 1, 3), (3 * n, 4, 3))
-    apex_ok = feet_reachable(four, state.p_WB, state.rpy_WB, limits_margin=0.0,
-                             reach_margin=0.0)[:, leg].reshape(n, 3).all(-1)
+    apex_ok = leg_reachable(pts, leg, state.p_WB, state.rpy_WB).all(-1)
 
     edge = step_edge_distance(height_map, p[:, :2], w.edge_clearance, w.edge_threshold)
 
@@ -115,6 +127,23 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
         "fall_risk": fall,
         "unreachable": (~np.asarray(reachable, bool)).astype(float),
     }
+
+
+def leg_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndarray,
+                  limits_margin: float = 0.0, reach_margin: float = 0.0) -> np.ndarray:
+    """Whether ``leg``'s foot can be at contact points ``p_WF`` (..., 3) from one body pose:
+    robot.kinematics.feet_reachable for a single leg (same tests: closed-form IK within
+    Table 1's limits, not beyond full extension nor folded closer than 4 cm), evaluated for
+    that leg only.  The default margins are zero: physical capability, not planning slack."""
+    p = np.asarray(p_WF, float)
+    R = rpy_to_matrix(np.asarray(rpy_WB, float))
+    p_BF = (p + np.array([0.0, 0.0, FOOT_RADIUS]) - np.asarray(p_WB, float)) @ R  # R^T d
+    p_HF = p_BF - p_BH[leg]
+    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN[leg])
+    lim = JOINT_LIMITS[leg]
+    ok = ok & np.all((q >= lim[:, 0] + limits_margin) & (q <= lim[:, 1] - limits_margin), -1)
+    dist = np.linalg.norm(p_HF, axis=-1)
+    return ok & (dist <= THIGH_LENGTH + SHANK_LENGTH - reach_margin) & (dist >= 0.04)
 
 
 def reward(state: RobotState, candidates_p_WF: np.ndarray, next_states: StateBatch,

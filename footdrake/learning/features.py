@@ -1,0 +1,346 @@
+"""Hand-designed features (section III.D): state features phi(s) and foothold features x(f).
+
+Two families, both vectorised over candidates (no Python loop per candidate):
+
+* ``linear_features(batch, goal_xy, height_map)``: features of a planning state, the
+  "linear features" of the value function (eq. 5).  The paper lists "measures relating to
+  robot's progress towards the goal, stability margins, body orientation and difference
+  between maximum and minimum heights of the feet"; ``LINEAR_FEATURE_NAMES`` spells out
+  the ones used here.  There is no constant (bias) feature: the margin constraints of
+  eq. 7 and the argmax of eq. 4 compare values of states reached from the *same* state,
+  where a constant cancels.  Only the Bellman residual of eq. 7 sees a constant, as
+  (1 - gamma) * b; the value-function estimator fits that intercept itself, unpenalised
+  (learning/value_function.py), so no feature needs to imitate it.
+* ``foothold_features(p_WF, p_nominal, height_map)``: terrain features of a candidate
+  foothold (slope, roughness, step edges, relative height, distance from the nominal
+  stride), used with the terrain templates by the eq. 6 ranking.
+
+``step_edge_distance`` (distance to the nearest height jump of the perceived map) is
+shared with the reward of section III.A (planning/reward.py).
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from footdrake.gait.crawl import stance_triangle, support_margin
+from footdrake.planning.state import StateBatch
+from footdrake.robot.kinematics import rpy_to_matrix
+from footdrake.robot.model import BODY_SIZE, FOOT_RADIUS, SHANK_LENGTH, THIGH_LENGTH, p_BH
+from footdrake.terrain.heightmap import HeightMap
+
+LINEAR_FEATURE_NAMES: tuple[str, ...] = (
+    "feet_goal_progress",
+    "body_goal_progress",
+    "stability_margin",
+    "abs_roll",
+    "abs_pitch",
+    "foot_height_range",
+    "body_clearance",
+    "leg_extension",
+    "foot_hip_offset",
+)
+"""Names of the columns of ``linear_features``:
+
+- ``feet_goal_progress``: minus the mean distance (xy) from the four feet to the goal [m].
+- ``body_goal_progress``: minus the distance (xy) from the body centre to the goal [m].
+- ``stability_margin``: signed distance of the body centre (xy) inside the support
+  triangle of the three stance feet of the state's swing leg (positive inside) [m].
+- ``abs_roll``, ``abs_pitch``: |body roll|, |body pitch| [rad].
+- ``foot_height_range``: highest minus lowest foothold height [m].
+- ``body_clearance``: lowest height of the body's bottom face above the perceived terrain
+  under it (a 5 x 3 grid over the face), saturated at ``BODY_CLEARANCE_CAP`` [m]; the body
+  touching terrain is a fall-over (DESIGN.md section 5).
+- ``leg_extension``: the largest hip-to-foot distance of the four legs as a fraction of the
+  leg length (1 = fully stretched) at the state's body pose: the kinematic margin left to
+  the next steps.
+- ``foot_hip_offset``: mean squared horizontal offset of the feet from their hips, in the
+  body frame [m^2]: how far the stance is from the neutral posture.  Together with the
+  progress features it lets a linear V prefer a stride length (the reward alone prefers the
+  longest step).  The last two are kinematic stability margins added to the paper's list.
+"""
+
+FOOTHOLD_FEATURE_NAMES: tuple[str, ...] = (
+    "slope",
+    "roughness",
+    "edge_distance",
+    "height_rel_mean",
+    "height_rel_max",
+    "nominal_distance",
+)
+"""Names of the columns of ``foothold_features``:
+
+- ``slope``: angle of the least-squares plane through the medium patch [rad].
+- ``roughness``: standard deviation of the medium patch's heights [m].
+- ``edge_distance``: distance (xy) from the foothold to the nearest step edge (a jump of
+  more than ``edge_threshold`` between neighbouring cells of the height map) within the
+  large patch; half the large patch size when there is none [m].
+- ``height_rel_mean``, ``height_rel_max``: foothold height minus the mean / the maximum of
+  the large patch [m] (negative at the foot of a step).
+- ``nominal_distance``: distance (xy) from the nominal foothold [m].
+"""
+
+BODY_CLEARANCE_CAP = 0.05
+"""Saturation of the body-clearance feature [m]: beyond it the terrain is irrelevant."""
+
+
+@dataclass
+class FeatureConfig:
+    """Patch sizes and the step-edge threshold of the foothold features."""
+
+    medium_size: float = 0.06
+    """Side of the square patch for slope and roughness [m] (the medium template scale)."""
+    large_size: float = 0.12
+    """Side of the square patch searched for step edges and relative height [m]."""
+    samples: int = 7
+    """Samples per side of both patches."""
+    edge_threshold: float = 0.012
+    """Height jump between neighbouring cells that counts as a step edge [m].  About 1 cm;
+    slightly above it so that perception noise (2 mm std per cell, so 2.8 mm std per
+    difference) almost never fakes an edge (p < 1e-4 per cell pair)."""
+
+
+# ----------------------------------------------------------------------------- sampling
+
+# HeightMap.height_at is the hot spot of every decision (tens of thousands of look-ups).
+# The same nearest-cell look-up on a copy of the grid padded with a ring of zeros (the
+# height outside the grid) needs no mask and no second clip; it is about twice as fast and
+# returns identical values (tests/test_learning.py checks it).  One padded copy per map,
+# dropped with the map.
+_PADDED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _padded(height_map: HeightMap) -> tuple[np.ndarray, int, int, int]:
+    got = _PADDED.get(height_map)
+    if got is None:
+        ny, nx = height_map.heights.shape
+        got = (np.pad(np.asarray(height_map.heights, float), 1).ravel(), nx, ny, nx + 2)
+        _PADDED[height_map] = got
+    return got
+
+
+def fast_height_at(height_map: HeightMap, xy: np.ndarray) -> np.ndarray:
+    """Exactly ``height_map.height_at(xy)`` (nearest cell, 0 outside the grid), faster."""
+    flat, nx, ny, w = _padded(height_map)
+    f = (np.asarray(xy, float) - height_map.origin) / height_map.resolution
+    ix = np.clip(np.rint(f[..., 0]), -1, nx).astype(np.intp) + 1
+    iy = np.clip(np.rint(f[..., 1]), -1, ny).astype(np.intp) + 1
+    return flat[iy * w + ix]
+
+
+_OFFSETS: dict[tuple[float, int], np.ndarray] = {}
+
+
+def patch_offsets(size: float, n: int) -> np.ndarray:
+    """(n, n, 2) xy offsets of an n x n patch of side ``size`` (rows along y), as
+    HeightMap.patch samples it."""
+    key = (float(size), int(n))
+    if key not in _OFFSETS:
+        offs = (np.arange(n) - (n - 1) / 2) * (size / max(n - 1, 1))
+        OX, OY = np.meshgrid(offs, offs)
+        _OFFSETS[key] = np.stack([OX, OY], axis=-1)
+    return _OFFSETS[key]
+
+
+def fast_patch(height_map: HeightMap, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
+    """Exactly ``height_map.patch(center_xy, size, n)``: (..., n, n), faster."""
+    pts = np.asarray(center_xy, float)[..., None, None, :] + patch_offsets(size, n)
+    return fast_height_at(height_map, pts)
+
+
+def fast_max_along_segments(height_map: HeightMap, a_xy: np.ndarray, b_xy: np.ndarray,
+                            half_width: float, samples: int = 16) -> np.ndarray:
+    """Exactly ``height_map.max_along_segments(a_xy, b_xy, half_width, samples)`` (the
+    highest height within ``half_width`` of each segment a -> b), in one look-up."""
+    a = np.asarray(a_xy, float)
+    b = np.asarray(b_xy, float)
+    s = np.linspace(0.0, 1.0, samples)
+    pts = a[..., None, :] + s[:, None] * (b - a)[..., None, :]  # (..., samples, 2)
+    d = b - a
+    n = np.linalg.norm(d, axis=-1, keepdims=True)
+    perp = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.maximum(n, 1e-9)
+    off = perp[..., None, :] * half_width
+    allpts = np.stack([pts, pts - off, pts + off], -3)  # (..., 3, samples, 2)
+    return fast_height_at(height_map, allpts).max(axis=(-2, -1))
+
+
+# ----------------------------------------------------------------------------- features
+
+def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMap) -> np.ndarray:
+    """phi(s) for each state of ``batch``: (n, len(LINEAR_FEATURE_NAMES)).
+
+    See LINEAR_FEATURE_NAMES for the columns.  The stability margin uses the batch's body
+    xy and the support triangle of its swing leg (gait.crawl.stance_triangle): the margin
+    the state keeps while its next leg swings.
+    """
+    goal = np.asarray(goal_xy, float)[:2]
+    p_WF = np.asarray(batch.p_WF, float)
+    p_WB = np.asarray(batch.p_WB, float)
+    rpy = np.asarray(batch.rpy_WB, float)
+    feet_d = np.linalg.norm(p_WF[..., :2] - goal, axis=-1).mean(-1)
+    body_d = np.linalg.norm(p_WB[:, :2] - goal, axis=-1)
+    margin = support_margin(p_WB[:, :2], stance_triangle(p_WF, batch.swing_leg))
+    z = p_WF[..., 2]
+    R = rpy_to_matrix(rpy)  # (n, 3, 3), shared by the two body-frame features
+    d = p_WF + np.array([0.0, 0.0, FOOT_RADIUS]) - p_WB[:, None, :]
+    off = d @ R - p_BH  # (n, 4, 3) hip to foot-sphere centre, body frame (R^T d per foot)
+    ext = np.sqrt((off * off).sum(-1)).max(-1) / (THIGH_LENGTH + SHANK_LENGTH)
+    hip_off = (off[..., :2] ** 2).sum(-1).mean(-1)
+    return np.stack([-feet_d, -body_d, margin, np.abs(rpy[:, 0]), np.abs(rpy[:, 1]),
+                     z.max(-1) - z.min(-1), _body_clearance(p_WB, R, height_map), ext,
+                     hip_off], -1)
+
+
+# Bottom face of the body: a 5 x 3 grid in the body frame.
+_BX, _BY = np.meshgrid(np.linspace(-0.5, 0.5, 5) * BODY_SIZE[0],
+                       np.linspace(-0.5, 0.5, 3) * BODY_SIZE[1])
+_P_B_BOTTOM = np.stack([_BX.ravel(), _BY.ravel(), np.full(_BX.size, -0.5 * BODY_SIZE[2])], -1)
+
+
+def body_clearance(p_WB: np.ndarray, rpy_WB: np.ndarray, height_map: HeightMap) -> np.ndarray:
+    """(n,) lowest height of the body's bottom face above the perceived terrain, capped at
+    BODY_CLEARANCE_CAP."""
+    return _body_clearance(np.asarray(p_WB, float), rpy_to_matrix(rpy_WB), height_map)
+
+
+def _body_clearance(p_WB: np.ndarray, R: np.ndarray, height_map: HeightMap) -> np.ndarray:
+    pts = p_WB[:, None, :] + _P_B_BOTTOM @ R.transpose(0, 2, 1)  # R p_B per point
+    gap = pts[..., 2] - fast_height_at(height_map, pts[..., :2])
+    return np.minimum(gap.min(-1), BODY_CLEARANCE_CAP)
+
+
+def step_edge_distance(height_map: HeightMap, xy: np.ndarray, radius: float,
+                       threshold: float) -> np.ndarray:
+    """(n,) xy distance from each point to the nearest step edge of the height map, capped
+    at ``radius`` (also the value when no edge lies within ``radius``).
+
+    A step edge is the boundary between two neighbouring cells whose heights differ by more
+    than ``threshold``; the distance is measured to that cell-boundary segment, so on the
+    rasterised map it is exact.  Vectorised over points: when the points are close together
+    (a candidate grid) the cells around all of them are examined once and the distances to
+    the few edge segments found are computed for every point; for scattered points a window
+    of cells around each point is examined instead.
+    """
+    xy = np.atleast_2d(np.asarray(xy, float))[..., :2]
+    n = len(xy)
+    if n == 0:
+        return np.zeros(0)
+    res = height_map.resolution
+    k = int(np.ceil(radius / res)) + 1
+    c = np.rint((xy - height_map.origin) / res).astype(np.int64)  # (n, 2) each point's cell
+    lo = c.min(0) - k
+    hi = c.max(0) + k
+    if np.prod(hi - lo + 1) <= max(4096, n * (2 * k + 1) ** 2):
+        ix = np.arange(lo[0], hi[0] + 1)
+        iy = np.arange(lo[1], hi[1] + 1)
+        ex, ey = _edge_segments(height_map, ix, iy, threshold)
+        d = _distance_to_segments(xy, ex, ey, res)
+    else:
+        d = _edge_distance_windows(height_map, xy, c, k, threshold)
+    return np.minimum(d, radius)
+
+
+def _edge_distance_windows(height_map: HeightMap, xy: np.ndarray, c: np.ndarray, k: int,
+                           threshold: float) -> np.ndarray:
+    """step_edge_distance for scattered points: the (2k+1)^2 cells around each point's cell
+    ``c`` (n, 2), vectorised over points."""
+    res = height_map.resolution
+    half = 0.5 * res
+    offs = np.arange(-k, k + 1)
+    cx = height_map.origin[0] + (c[:, 0:1] + offs) * res  # (n, m) cell-centre x
+    cy = height_map.origin[1] + (c[:, 1:2] + offs) * res  # (n, m) cell-centre y
+    H = fast_height_at(height_map, np.stack(np.broadcast_arrays(cx[:, None, :], cy[:, :, None]),
+                                            -1))
+    ox = cx - xy[:, 0:1]
+    oy = cy - xy[:, 1:2]
+    # Boundaries between columns j, j+1 of row i (x = cx_j + res/2) and rows i, i+1 of
+    # column j (y = cy_i + res/2).
+    d_x = np.hypot(np.abs(ox[:, :-1] + half)[:, None, :],
+                   np.maximum(np.abs(oy) - half, 0.0)[:, :, None])
+    d_y = np.hypot(np.maximum(np.abs(ox) - half, 0.0)[:, None, :],
+                   np.abs(oy[:, :-1] + half)[:, :, None])
+    jump_x = np.abs(H[:, :, 1:] - H[:, :, :-1]) > threshold
+    jump_y = np.abs(H[:, 1:, :] - H[:, :-1, :]) > threshold
+    n = len(xy)
+    return np.minimum(np.where(jump_x, d_x, np.inf).reshape(n, -1).min(-1),
+                      np.where(jump_y, d_y, np.inf).reshape(n, -1).min(-1))
+
+
+def _edge_segments(height_map: HeightMap, ix: np.ndarray, iy: np.ndarray, threshold: float):
+    """Step-edge segments among cells ix x iy (cell indices): (vertical (e, 2), horizontal
+    (e, 2)), each the world xy of the segment's midpoint; segments are one cell long,
+    vertical ones parallel to y, horizontal ones parallel to x."""
+    res = height_map.resolution
+    x = height_map.origin[0] + ix * res
+    y = height_map.origin[1] + iy * res
+    H = fast_height_at(height_map, np.stack(np.meshgrid(x, y), -1))  # (len(iy), len(ix))
+    r, j = np.nonzero(np.abs(H[:, 1:] - H[:, :-1]) > threshold)
+    vertical = np.stack([x[j] + 0.5 * res, y[r]], -1)
+    r, j = np.nonzero(np.abs(H[1:, :] - H[:-1, :]) > threshold)
+    horizontal = np.stack([x[j], y[r] + 0.5 * res], -1)
+    return vertical, horizontal
+
+
+def _distance_to_segments(xy: np.ndarray, vertical: np.ndarray, horizontal: np.ndarray,
+                          res: float) -> np.ndarray:
+    """(n,) distance from points to the nearest of the unit-cell segments (inf if none)."""
+    half = 0.5 * res
+    best = np.full(len(xy), np.inf)
+    if len(vertical):
+        dx = np.abs(xy[:, None, 0] - vertical[None, :, 0])
+        dy = np.maximum(np.abs(xy[:, None, 1] - vertical[None, :, 1]) - half, 0.0)
+        best = np.minimum(best, np.sqrt(dx * dx + dy * dy).min(-1))
+    if len(horizontal):
+        dx = np.maximum(np.abs(xy[:, None, 0] - horizontal[None, :, 0]) - half, 0.0)
+        dy = np.abs(xy[:, None, 1] - horizontal[None, :, 1])
+        best = np.minimum(best, np.sqrt(dx * dx + dy * dy).min(-1))
+    return best
+
+
+def _plane_fit_matrix(size: float, n: int) -> np.ndarray:
+    """(3, n*n) least-squares map from a patch (flattened, rows along y) to (a, b, c) of
+    z = a x + b y + c."""
+    offs = (np.arange(n) - (n - 1) / 2) * (size / max(n - 1, 1))
+    OX, OY = np.meshgrid(offs, offs)
+    A = np.stack([OX.ravel(), OY.ravel(), np.ones(n * n)], -1)
+    return np.linalg.pinv(A)
+
+
+_PLANE_CACHE: dict[tuple[float, int], np.ndarray] = {}
+
+
+def foothold_features(p_WF: np.ndarray, p_nominal: np.ndarray, height_map: HeightMap,
+                      config: FeatureConfig | None = None,
+                      patches: dict[str, np.ndarray] | None = None) -> np.ndarray:
+    """x(f) terrain features of candidate footholds ``p_WF`` (n, 3): (n, 6), columns as in
+    FOOTHOLD_FEATURE_NAMES.  ``p_nominal`` (3,) is the nominal foothold.
+
+    ``patches`` may pass the medium and large patches already extracted for the templates
+    (templates.extract_patches: heights relative to ``p_WF[:, 2]``, (n, samples^2) each);
+    they must have the config's sizes and sample count.  Otherwise they are sampled here.
+    """
+    cfg = config or FeatureConfig()
+    p = np.atleast_2d(np.asarray(p_WF, float))
+    n = len(p)
+    key = (float(cfg.medium_size), int(cfg.samples))
+    if key not in _PLANE_CACHE:
+        _PLANE_CACHE[key] = _plane_fit_matrix(*key)
+    if patches is None:
+        med = fast_patch(height_map, p[:, :2], cfg.medium_size, cfg.samples).reshape(n, -1)
+        large = fast_patch(height_map, p[:, :2], cfg.large_size, cfg.samples).reshape(n, -1)
+        med = med - p[:, 2:3]
+        large = large - p[:, 2:3]
+    else:
+        med, large = patches["medium"], patches["large"]
+    # On relative heights: the plane's slope and the spread do not depend on the offset.
+    coef = med @ _PLANE_CACHE[key].T
+    slope = np.arctan(np.hypot(coef[:, 0], coef[:, 1]))
+    rough = med.std(-1)
+    edge = step_edge_distance(height_map, p[:, :2], 0.5 * cfg.large_size, cfg.edge_threshold)
+    rel_mean = -large.mean(-1)
+    rel_max = -large.max(-1)
+    nom = np.linalg.norm(p[:, :2] - np.asarray(p_nominal, float)[:2], axis=-1)
+    return np.stack([slope, rough, edge, rel_mean, rel_max, nom], -1)
