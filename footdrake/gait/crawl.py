@@ -53,6 +53,14 @@ def next_swing_leg(leg) -> np.ndarray | int:
     return int(out) if np.ndim(out) == 0 else out
 
 
+def previous_swing_leg(leg) -> np.ndarray | int:
+    """The leg that swings before ``leg`` in CRAWL_ORDER (vectorised)."""
+    order = np.array(CRAWL_ORDER)
+    pos = np.argsort(order)[np.asarray(leg)]
+    out = order[(pos - 1) % 4]
+    return int(out) if np.ndim(out) == 0 else out
+
+
 def rotation_z(yaw) -> np.ndarray:
     """(..., 2, 2) planar rotation matrices."""
     c, s = np.cos(yaw), np.sin(yaw)

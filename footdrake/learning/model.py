@@ -48,7 +48,7 @@ import numpy as np
 
 from footdrake.errors import InputError
 from footdrake.experts.dataset import Demonstration, DemoSet
-from footdrake.gait.crawl import CRAWL_ORDER, CrawlConfig, nominal_foothold_xy
+from footdrake.gait.crawl import CrawlConfig, nominal_foothold_xy
 from footdrake.io import atomic_write_json, check_format, load_json
 from footdrake.learning.features import (
     FOOTHOLD_FEATURE_NAMES,
@@ -125,22 +125,8 @@ def value_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMap
 
 
 def take(batch: StateBatch, idx: np.ndarray) -> StateBatch:
-    """The sub-batch of states ``idx``."""
-    idx = np.asarray(idx)
-    return StateBatch(batch.p_WF[idx], batch.p_WB[idx], batch.rpy_WB[idx], batch.swing_leg[idx],
-                      batch.moved_leg[idx])
-
-
-def previous_leg(leg: int) -> int:
-    """The leg placed just before ``leg`` swings, in the crawl order."""
-    pos = CRAWL_ORDER.index(int(leg))
-    return CRAWL_ORDER[(pos - 1) % 4]
-
-
-def state_batch(state: RobotState) -> StateBatch:
-    """A one-state batch whose last-placed leg is the one before the swing leg."""
-    return StateBatch(state.p_WF[None], state.p_WB[None], state.rpy_WB[None],
-                      np.array([state.swing_leg]), np.array([previous_leg(state.swing_leg)]))
+    """The sub-batch of states ``idx`` (StateBatch.take)."""
+    return batch.take(idx)
 
 
 # ----------------------------------------------------------------------------- the model
@@ -569,7 +555,7 @@ def _fit_eq7(ctx: list[_DemoContext], subs: list[np.ndarray], templates: Templat
     phi_s, phi_star, r_star, r_sub, phi_sub, mask = [], [], [], [], [], []
     for c, sub in zip(ctx, subs, strict=True):
         idx = np.concatenate([[c.chosen], sub]).astype(int)
-        phi_s.append(value_features(state_batch(c.state), c.goal_xy, c.height_map,
+        phi_s.append(value_features(c.state.as_batch(), c.goal_xy, c.height_map,
                                     cfg.templates, templates)[0])
         phi_n = value_features(take(c.next_states, idx), c.goal_xy, c.height_map, cfg.templates,
                                templates)

@@ -28,8 +28,12 @@ class RobotState:
     swing_leg: int
 
     def as_batch(self) -> StateBatch:
+        """A one-state batch; the last-placed leg is the one before the swing leg."""
+        from footdrake.gait.crawl import previous_swing_leg
+
         return StateBatch(self.p_WF[None], self.p_WB[None], self.rpy_WB[None],
-                          np.array([self.swing_leg]), np.array([self.swing_leg]))
+                          np.array([self.swing_leg]),
+                          np.array([previous_swing_leg(self.swing_leg)]))
 
     def to_dict(self) -> dict:
         return {"p_WF": self.p_WF.tolist(), "p_WB": self.p_WB.tolist(),
@@ -55,6 +59,12 @@ class StateBatch:
 
     def __len__(self) -> int:
         return self.p_WF.shape[0]
+
+    def take(self, idx) -> StateBatch:
+        """The sub-batch of states ``idx``."""
+        idx = np.asarray(idx)
+        return StateBatch(self.p_WF[idx], self.p_WB[idx], self.rpy_WB[idx],
+                          self.swing_leg[idx], self.moved_leg[idx])
 
     def __getitem__(self, i: int) -> RobotState:
         return RobotState(self.p_WF[i], self.p_WB[i], self.rpy_WB[i], int(self.swing_leg[i]))
