@@ -191,8 +191,13 @@ class Model:
 
 
 def default_model_path() -> Path:
-    """footdrake/data/default_model.json, the bundled model (the file may not exist yet)."""
+    """footdrake/data/default_model.json, the bundled model (README: how it was made)."""
     return Path(str(resources.files("footdrake.data").joinpath("default_model.json")))
+
+
+def default_demos_path() -> Path:
+    """footdrake/data/default_demos.json, the demonstrations the bundled model is trained on."""
+    return Path(str(resources.files("footdrake.data").joinpath("default_demos.json")))
 
 
 _CONFIGS = {"templates": ("template_config", TemplateConfig),

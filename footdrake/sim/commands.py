@@ -10,18 +10,21 @@ from footdrake.io import atomic_write_json
 from footdrake.sim.walk import WalkConfig, run_walk
 
 
-def _check_output_path(option: str, path: str | None) -> None:
+def check_output_path(option: str, path: str | None) -> None:
+    """An output file must go into an existing folder and must not be a folder."""
     if path is None:
         return
     parent = Path(path).resolve().parent
     if not parent.is_dir():
         raise InputError(option, path, f"folder {parent} does not exist")
+    if Path(path).is_dir():
+        raise InputError(option, path, "is a directory")
 
 
 def run_walk_command(args) -> int:
     """Runs ``footdrake walk`` (DESIGN.md section 3)."""
-    _check_output_path("--json", args.json)
-    _check_output_path("--html", args.html)
+    check_output_path("--json", args.json)
+    check_output_path("--html", args.html)
     if args.model is not None and not Path(args.model).is_file():
         raise InputError("--model", args.model, "no such file")
     record = run_walk(WalkConfig(terrain=args.terrain, policy=args.policy, model=args.model,

@@ -1,0 +1,277 @@
+"""``footdrake bench``: the speed figures that say where time goes.
+
+Every figure is a median over repeats, with its spread (min, max), measured in this one
+process so that figures which are compared (the closed loop against the bare plant) see
+the same machine load.  ``--quick`` runs a reduced version in seconds, for CI.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from footdrake.io import atomic_write_json
+
+
+@dataclass
+class BenchConfig:
+    """How much to measure."""
+
+    terrain: str = "terrain1"
+    walk_time: float = 20.0
+    """Simulated seconds per closed-loop walk (and per bare-plant run)."""
+    repeats: int = 3
+    candidate_grids: tuple[int, ...] = (5, 7, 10, 15)
+    """Square candidate grids for the latency-vs-candidates curve (25 ... 225)."""
+    eval_runs: int = 4
+    eval_sim_time: float = 6.0
+    ik_samples: int = 200
+
+    @staticmethod
+    def quick() -> BenchConfig:
+        return BenchConfig(walk_time=2.0, repeats=1, candidate_grids=(5, 10), eval_runs=2,
+                           eval_sim_time=1.0, ik_samples=20)
+
+
+def _stats(values) -> dict:
+    v = [float(x) for x in values]
+    return {"median": statistics.median(v), "min": min(v), "max": max(v), "n": len(v)}
+
+
+def plant_only_rtf(terrain_name: str, duration: float, sim=None) -> float:
+    """Real-time factor of the bare plant: same plant, terrain and time step as a walk,
+    the robot standing under its PD actuators with fixed targets (no Python systems)."""
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import AddQuadruped, set_robot_pose, standing_pose
+    from footdrake.terrain.builtin import resolve_terrain
+    from footdrake.terrain.scene import AddTerrain
+
+    sim = sim or SimConfig()
+    terrain = resolve_terrain(terrain_name)
+    pc = sim.plant
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=pc.time_step, discrete_contact_approximation=pc.discrete_contact_approximation,
+        contact_model=pc.contact_model), builder)
+    AddTerrain(plant, terrain)
+    model = AddQuadruped(plant, pc)
+    plant.Finalize()
+    d = terrain.direction
+    pose = standing_pose(terrain, np.asarray(terrain.start, float),
+                         float(np.arctan2(d[1], d[0])), sim)
+    hold = builder.AddSystem(ConstantVectorSource(np.concatenate([pose.q_joints, np.zeros(12)])))
+    builder.Connect(hold.get_output_port(), plant.get_desired_state_input_port(model))
+    simulator = Simulator(builder.Build())
+    set_robot_pose(plant, plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
+                   model, pose)
+    simulator.Initialize()
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return duration / (time.perf_counter() - t0)
+
+
+def closed_loop(terrain_name: str, policy: str, duration: float, model: str | None):
+    """One closed-loop walk; returns its WalkOutcome."""
+    from footdrake.sim.walk import WalkConfig, simulate_walk
+
+    return simulate_walk(WalkConfig(terrain=terrain_name, policy=policy, model=model, seed=0,
+                                    max_sim_time=duration))
+
+
+def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
+    """Median `proposed` decision time (candidates + eq. 4) over demonstration states, for
+    square candidate grids of each size."""
+    from footdrake.learning.model import default_model_path, load_model
+    from footdrake.learning.policies import ValueFunctionPolicy
+    from footdrake.planning.candidates import CandidateConfig, make_candidates
+    from footdrake.planning.transition import initial_state
+    from footdrake.terrain.builtin import get_builtin, training_terrain_names
+    from footdrake.gait.crawl import CRAWL_ORDER, standing_feet_xy
+
+    model = load_model(model_path or default_model_path())
+    policy = ValueFunctionPolicy(model, "proposed")
+    states = []
+    for name in training_terrain_names()[:4]:
+        t = get_builtin(name)
+        hm = model.perception.perceive(t, 0)
+        feet_xy = standing_feet_xy(np.asarray(t.start, float) + [0.3, 0.0], 0.0, model.crawl)
+        p = np.c_[feet_xy, hm.height_at(feet_xy)]
+        states.append((initial_state(p, 0.0, model.crawl, CRAWL_ORDER[0]), hm,
+                       np.asarray(t.goal, float)))
+    out = {}
+    for g in grids:
+        cfg = CandidateConfig(grid=g, spacing=model.candidates.spacing * 11 / g)
+        times = []
+        for _ in range(max(repeats, 1) * 5):
+            for s, hm, goal in states:
+                t0 = time.perf_counter()
+                c = make_candidates(s, hm, model.crawl, cfg)
+                policy.choose(s, c, hm, goal)
+                times.append(time.perf_counter() - t0)
+        out[g * g] = _stats(np.array(times) * 1e3)
+    return out
+
+
+def ik_timings(samples: int) -> tuple[dict, dict]:
+    """Median Drake IK solve [ms] on random reachable targets, and the closed-form IK [us]."""
+    from footdrake.control.ik_system import FootIKSolver
+    from footdrake.robot.model import FOOT_RADIUS, legs_inverse_kinematics, p_BH
+
+    rng = np.random.default_rng(0)
+    solver = FootIKSolver()
+    p_WB = np.array([0.0, 0.0, 0.105])
+    targets = []
+    while len(targets) < samples:
+        p = np.c_[p_BH[:, :2] + rng.uniform(-0.03, 0.03, (4, 2)), rng.uniform(0, 0.02, 4)]
+        if legs_inverse_kinematics(p + [0, 0, FOOT_RADIUS] - p_WB, 0.05)[1].all():
+            targets.append(p)
+    q = None
+    cf = []
+    for p in targets:
+        q, _ = solver.solve(p_WB, np.zeros(3), p, q)
+        t0 = time.perf_counter()
+        legs_inverse_kinematics(p + [0, 0, FOOT_RADIUS] - p_WB)
+        cf.append(time.perf_counter() - t0)
+    return _stats(np.array(solver.solve_times) * 1e3), _stats(np.array(cf) * 1e6)
+
+
+def training_timings(demos_path, repeats: int) -> tuple[dict, dict, dict, dict]:
+    """Training wall time, the eq. 7 QP (proposed) solve time and size at the default size
+    and at 10x the demonstrations (the set repeated ten times, each copy with its own
+    sub-optimal draw)."""
+    from footdrake.experts.dataset import DemoSet
+    from footdrake.experts.io import load_demos
+    from footdrake.learning.model import default_demos_path, train
+
+    demos = load_demos(demos_path or default_demos_path())
+    train_s, qp1, qp10, size = [], [], [], {}
+    for _ in range(max(repeats, 1)):
+        t0 = time.perf_counter()
+        m = train(demos)
+        train_s.append(time.perf_counter() - t0)
+        qp1.append(m.info["qp"]["proposed"]["solve_time_s"] * 1e3)
+        size["default"] = {k: m.info["qp"]["proposed"][k] for k in ("variables", "constraints")}
+    big = DemoSet(demos.demonstrations * 10, demos.crawl, demos.candidates, demos.perception)
+    m = train(big)
+    qp10.append(m.info["qp"]["proposed"]["solve_time_s"] * 1e3)
+    size["10x"] = {k: m.info["qp"]["proposed"][k] for k in ("variables", "constraints")}
+    return _stats(train_s), _stats(qp1), _stats(qp10), size
+
+
+def eval_throughput(runs: int, sim_time: float, jobs: int) -> float:
+    """Evaluation runs per minute with ``jobs`` workers (nominal policy, flat terrain)."""
+    from footdrake.experiment.evaluate import evaluate
+
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        evaluate(terrains=["flat"], policies=["nominal"], runs=runs, jobs=jobs, out_dir=out,
+                 max_sim_time=sim_time)
+        return 60.0 * runs / (time.perf_counter() - t0)
+
+
+def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = None,
+              log=print) -> dict:
+    """Measures everything; returns DESIGN.md's bench keys plus ``details``."""
+    plant, closed, lat, iks, replay_ratio = [], [], [], [], []
+    n_candidates = None
+    for k in range(cfg.repeats):
+        plant.append(plant_only_rtf(cfg.terrain, cfg.walk_time))
+        out = closed_loop(cfg.terrain, "proposed", cfg.walk_time, model)
+        closed.append(out.record["realtime_factor"])
+        lat += out.decision_latencies_s
+        iks += out.ik_solve_times_s
+        log(f"  repeat {k + 1}/{cfg.repeats}: bare plant {plant[-1]:.1f}x, "
+            f"closed loop {closed[-1]:.1f}x real time")
+    from footdrake.planning.candidates import CandidateConfig
+    g = CandidateConfig().grid
+    n_candidates = g * g
+    by_n = decision_latency_by_candidates(model, cfg.candidate_grids, cfg.repeats)
+    ik_ms, cf_us = ik_timings(cfg.ik_samples)
+    train_s, qp1, qp10, qp_size = training_timings(demos, cfg.repeats)
+    jobs1 = [eval_throughput(cfg.eval_runs, cfg.eval_sim_time, 1) for _ in range(1)]
+    jobs2 = [eval_throughput(cfg.eval_runs, cfg.eval_sim_time, 2) for _ in range(1)]
+    details = {
+        "config": {"terrain": cfg.terrain, "walk_time_s": cfg.walk_time, "repeats": cfg.repeats,
+                   "cpu_count": os.cpu_count()},
+        "realtime_factor": _stats(closed),
+        "plant_only_realtime_factor": _stats(plant),
+        "closed_over_plant": _stats(np.array(closed) / np.array(plant)),
+        "decision_latency_ms": _stats(np.array(lat) * 1e3),
+        "decision_latency_ms_by_candidates": {str(k): v for k, v in by_n.items()},
+        "ik_solve_ms": ik_ms,
+        "ik_solve_ms_in_walk": _stats(np.array(iks) * 1e3),
+        "closed_form_ik_us": cf_us,
+        "qp_solve_ms": qp1,
+        "qp_solve_ms_10x": qp10,
+        "qp_size": qp_size,
+        "train_s": train_s,
+        "eval_runs_per_min": _stats(jobs1),
+        "eval_runs_per_min_jobs2": _stats(jobs2),
+    }
+    del replay_ratio
+    return {
+        "realtime_factor": details["realtime_factor"]["median"],
+        "plant_only_realtime_factor": details["plant_only_realtime_factor"]["median"],
+        "decision_latency_ms": details["decision_latency_ms"]["median"],
+        "n_candidates": n_candidates,
+        "ik_solve_ms": ik_ms["median"],
+        "qp_solve_ms": qp1["median"],
+        "train_s": train_s["median"],
+        "eval_runs_per_min": details["eval_runs_per_min"]["median"],
+        "eval_runs_per_min_jobs2": details["eval_runs_per_min_jobs2"]["median"],
+        "details": details,
+    }
+
+
+def format_table(result: dict) -> str:
+    """The bench result as a readable table."""
+    d = result["details"]
+
+    def row(label, s, unit):
+        return f"{label:44s} {s['median']:10.3f} {unit:8s} [{s['min']:.3f} .. {s['max']:.3f}]"
+
+    lines = [f"{'figure':44s} {'median':>10s} {'unit':8s} [min .. max]",
+             row("closed-loop real-time factor", d["realtime_factor"], "x"),
+             row("bare plant real-time factor (standing)", d["plant_only_realtime_factor"], "x"),
+             row("closed loop / bare plant", d["closed_over_plant"], ""),
+             row(f"decision latency, proposed, {result['n_candidates']} candidates",
+                 d["decision_latency_ms"], "ms")]
+    for n, s in d["decision_latency_ms_by_candidates"].items():
+        lines.append(row(f"  decision latency, {n} candidates", s, "ms"))
+    lines += [row("Drake IK solve", d["ik_solve_ms"], "ms"),
+              row("Drake IK solve inside the walk", d["ik_solve_ms_in_walk"], "ms"),
+              row("closed-form leg IK (reference)", d["closed_form_ik_us"], "us"),
+              row(f"eq. 7 QP, {d['qp_size']['default']['variables']} vars x "
+                  f"{d['qp_size']['default']['constraints']} constraints", d["qp_solve_ms"], "ms"),
+              row(f"eq. 7 QP, 10x demonstrations ({d['qp_size']['10x']['constraints']} "
+                  "constraints)", d["qp_solve_ms_10x"], "ms"),
+              row("training (demonstrations -> model)", d["train_s"], "s"),
+              row("evaluation throughput, --jobs 1", d["eval_runs_per_min"], "runs/min"),
+              row("evaluation throughput, --jobs 2", d["eval_runs_per_min_jobs2"], "runs/min")]
+    return "\n".join(lines)
+
+
+def run_bench_command(args) -> int:
+    """Runs ``footdrake bench [--json FILE] [--quick]``."""
+    from footdrake.sim.commands import check_output_path
+
+    check_output_path("--json", args.json)
+    cfg = BenchConfig.quick() if args.quick else BenchConfig()
+    result = run_bench(cfg)
+    print(format_table(result))
+    if args.json:
+        atomic_write_json(args.json, result)
+    else:
+        print(json.dumps({k: v for k, v in result.items() if k != "details"}, indent=2))
+    return 0
