@@ -26,7 +26,7 @@ from footdrake.experts.interactive import (
 from footdrake.experts.io import demos_to_dict, load_demos, save_demos
 from footdrake.experts.oracle import OraclePolicy, rollout, start_state
 from footdrake.gait.crawl import CRAWL_ORDER, CrawlConfig, nominal_foothold_xy
-from footdrake.planning.candidates import CandidateConfig, make_candidates
+from footdrake.planning.candidates import CandidateConfig, Candidates, make_candidates
 from footdrake.planning.policy import NominalPolicy
 from footdrake.terrain.heightmap import HeightMap, PerceptionConfig
 from footdrake.terrain.io import save_terrain
@@ -227,6 +227,18 @@ def test_oracle_is_deterministic_and_fast():
         times.append(time.perf_counter() - t0)
     # ~15 ms on an idle core; the bound is loose so a busy machine does not fail the test.
     assert np.median(times) < 0.15, f"median decision {np.median(times) * 1e3:.1f} ms"
+
+
+def test_oracle_fallback_without_reachable_candidates():
+    terrain = step_terrain()
+    s = start_state(terrain, CRAWL)
+    hm = HeightMap.from_terrain(terrain)
+    c = make_candidates(s, hm, CRAWL)
+    oracle = OraclePolicy(terrain, CRAWL)
+    none = Candidates(c.p_WF, np.zeros(len(c), bool), c.nominal_index, c.next_states)
+    k = oracle.choose(s, none, hm, terrain.goal)
+    assert 0 <= k < len(c), "the fallback must still name a candidate"
+    assert c.reachable[k], "nothing is flagged: the oracle takes a truly reachable candidate"
 
 
 def test_oracle_rollout_climbs_the_step_to_the_goal():

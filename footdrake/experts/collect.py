@@ -9,6 +9,8 @@ demonstrations: the state, the candidates on the perceived map and the oracle's 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from footdrake.errors import InputError
@@ -106,7 +108,8 @@ def collect_oracle_demonstrations(terrains: list[Terrain], count: int = DEFAULT_
                                   perception: PerceptionConfig | None = None, *,
                                   allow_test_terrains: bool = False,
                                   oracle_config: OracleConfig | None = None,
-                                  max_steps: int | None = None) -> DemoSet:
+                                  max_steps: int | None = None,
+                                  progress: Callable[[str], None] | None = None) -> DemoSet:
     """``count`` oracle demonstrations on ``terrains`` (deterministic for ``seed``).
 
     Each terrain is walked by the oracle from its start pose (feet at standing_feet_xy on
@@ -120,6 +123,7 @@ def collect_oracle_demonstrations(terrains: list[Terrain], count: int = DEFAULT_
     Args:
       allow_test_terrains: permit terrain1..terrain4 (the command line never does).
       max_steps: decisions per terrain walk (default: from the terrain length).
+      progress: called with each terrain's name before it is walked.
 
     Raises:
       InputError: a test terrain without the override, no terrains, count < 1.
@@ -135,6 +139,8 @@ def collect_oracle_demonstrations(terrains: list[Terrain], count: int = DEFAULT_
     hm_seeds = rng.integers(0, 2**31 - 1, size=len(terrains))
     walks, pools = [], []
     for terrain, hm_seed in zip(terrains, hm_seeds, strict=True):
+        if progress is not None:
+            progress(terrain.name)
         oracle = OraclePolicy(terrain, crawl, candidate_config, config=oracle_config)
         height_map = perception.perceive(terrain, int(hm_seed))
         walk = rollout(oracle, terrain, start_state(terrain, crawl), terrain.goal,

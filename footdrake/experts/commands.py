@@ -10,6 +10,9 @@ written atomically; a failed command leaves no file behind.
 
 from __future__ import annotations
 
+import os
+import sys
+
 from footdrake.errors import InputError
 from footdrake.experts.collect import (
     DEFAULT_COUNT,
@@ -30,12 +33,19 @@ def _terrains(names: list[str] | None):
 def run_demonstrate_command(args) -> int:
     """Runs ``footdrake demonstrate`` for the parsed arguments; returns the exit status."""
     terrains = _terrains(getattr(args, "terrains", None))
-    # Refuse test terrains before any work (and before a Meshcat server starts).
+    # Refuse bad input before any work (and before a Meshcat server starts).
     check_demonstration_terrains(terrains)
+    if os.path.isdir(args.out):
+        raise InputError("--out", str(args.out), "is a directory; give a file name")
     count = int(getattr(args, "count", None) or DEFAULT_COUNT)
     seed = int(getattr(args, "seed", 0) or 0)
     if args.expert == "oracle":
-        demos = collect_oracle_demonstrations(terrains, count=count, seed=seed)
+        def progress(name: str) -> None:
+            if sys.stderr.isatty():  # a person watching; pipes and logs stay quiet
+                sys.stderr.write(f"footdrake: the oracle walks {name} ...\n")
+
+        demos = collect_oracle_demonstrations(terrains, count=count, seed=seed,
+                                              progress=progress)
     else:
         from pydrake.geometry import StartMeshcat
 

@@ -23,11 +23,14 @@ Cost of one step s -> s' = F(s, f) (lower is better; weights in OracleConfig):
   the true terrain, at touchdown and in the next stance pose; body box too close to it;
 - open: few reachable candidates in the next state (a dead end costs ``dead_end``).
 
-Search: all candidates are scored; the ``branching[0]`` best (kept at least
-``min_separation`` apart, so that the beam is not one cluster of neighbours) are expanded
-with the full candidate grid of the next state, the ``branching[1]`` best children of each
-are expanded again, and so on to ``lookahead`` steps.  The value of a candidate is its cost
-plus ``discount`` times the best value below it.  Every level is one vectorised batch.
+Search: every reachable candidate is scored and screened for dead ends (the reachable
+fraction of a coarse sub-grid of its successor's candidates); the ``branching[0]`` best
+(kept at least ``min_separation`` apart, so that the beam is not one cluster of
+neighbours) are expanded with the full candidate grid of the next state, the
+``branching[1]`` best children of each are expanded again, and so on to ``lookahead``
+steps (from ``coarse_from_depth`` on with a 5 x 5 sub-grid: the deep levels look for dead
+ends).  The value of a candidate is its cost plus ``discount`` times the best value below
+it.  Every level is one vectorised batch.
 """
 
 from __future__ import annotations
@@ -79,10 +82,15 @@ _BODY_BOTTOM = np.array([[x, y, -0.5 * BODY_SIZE[2]] for x in (-0.5, 0.0, 0.5)
 class OracleConfig:
     """Search and cost settings of the oracle (loadable with yaml_load_typed)."""
 
-    lookahead: int = 3
+    lookahead: int = 5
     """Steps searched: the candidate's own step plus lookahead - 1 following ones."""
-    branching: list[int] = field(default_factory=lambda: [8, 3])
+    branching: list[int] = field(default_factory=lambda: [8, 3, 2, 1])
     """Children expanded further at depth 1, 2, ... (the last entry repeats)."""
+    coarse_from_depth: int = 3
+    """From this depth on, successors offer a 5 x 5 sub-grid of their candidates (3 cm
+    apart): the deep levels look for dead ends more than for the exact foothold."""
+    coarse_cheap: bool = False
+    """Coarse levels score only progress, nominal distance and edges (plus dead ends)."""
     min_separation: float = 0.018
     """Expanded siblings are at least this far apart [m] (beam diversity)."""
     discount: float = 0.9
@@ -353,6 +361,8 @@ class OraclePolicy:
         k = (np.arange(g) - (g - 1) / 2) * self.candidate_config.spacing
         DX, DY = np.meshgrid(k, k)
         self._offsets = np.stack([DX.ravel(), DY.ravel()], -1)  # (n, 2), as make_candidates
+        sub = np.unique(np.round(np.linspace(0, g - 1, min(g, 5))).astype(int))
+        self._screen = (sub[:, None] * g + sub[None, :]).ravel()  # a coarse sub-grid
 
     # ----------------------------------------------------------------- model pieces
 
@@ -413,9 +423,10 @@ class OraclePolicy:
                                                  np.full(len(nxt), state.swing_leg)))
 
     def step_costs(self, nodes: _Nodes, st: _Steps, idx: np.ndarray, nominal_xy: np.ndarray,
-                   goal_xy: np.ndarray) -> dict[str, np.ndarray]:
+                   goal_xy: np.ndarray, full: bool = True) -> dict[str, np.ndarray]:
         """Cost terms (m,) of the steps ``idx`` of ``st`` (taken from ``nodes``), whose
-        nominal footholds are nominal_xy (B, 2) per node."""
+        nominal footholds are nominal_xy (B, 2) per node; ``full=False`` computes only the
+        cheap progress, nominal and edge terms."""
         cfg, crawl = self.config, self.crawl
         par = st.parent[idx]
         leg = nodes.swing_leg[par]
@@ -433,6 +444,8 @@ class OraclePolicy:
         d = self.field.edge_distance(p_new[:, :2])
         edge = (cfg.w_edge * np.clip((cfg.edge_safe - d) / cfg.edge_safe, 0, 1) ** 2
                 + cfg.w_edge_hard * (d < cfg.edge_hard))
+        if not full:
+            return {"progress": progress, "nominal": nominal, "edge": edge}
         # Next pose: stability margin in the next swing's support triangle, tilt, spread.
         feet = st.nxt.p_WF[idx]
         p_WB, rpy = st.nxt.p_WB[idx], st.nxt.rpy_WB[idx]
@@ -481,7 +494,7 @@ class OraclePolicy:
     # ----------------------------------------------------------------- search
 
     def _level(self, nodes: _Nodes, p_new: np.ndarray, nominal_xy: np.ndarray, goal_xy,
-               allowed: np.ndarray | None = None) -> tuple[_Steps, np.ndarray]:
+               allowed: np.ndarray | None = None, full: bool = True) -> tuple[_Steps, np.ndarray]:
         """One search level: the steps from ``nodes`` to footholds p_new (B, n, 3) and their
         costs (B, n), inf where unreachable (or not ``allowed``).  Only reachable steps are
         scored."""
@@ -491,7 +504,7 @@ class OraclePolicy:
         idx = np.flatnonzero(ok)
         cost = np.full(B * n, np.inf)
         if len(idx):
-            cost[idx] = sum(self.step_costs(nodes, st, idx, nominal_xy, goal_xy).values())
+            cost[idx] = sum(self.step_costs(nodes, st, idx, nominal_xy, goal_xy, full).values())
         return st, cost.reshape(B, n)
 
     def _select(self, xy: np.ndarray, cost: np.ndarray, k: int) -> np.ndarray:
@@ -518,7 +531,10 @@ class OraclePolicy:
         if depth >= self.lookahead or N == 0:
             return np.zeros(N)
         p, nominal = self._grid(nodes)
-        st, cost = self._level(nodes, p, nominal, goal_xy)
+        coarse = depth >= cfg.coarse_from_depth
+        if coarse:
+            p = p[:, self._screen]  # deep levels check feasibility on a coarse sub-grid
+        st, cost = self._level(nodes, p, nominal, goal_xy, full=not (coarse and cfg.coarse_cheap))
         frac = np.isfinite(cost).mean(axis=1)
         cramped = cfg.w_open * np.maximum(cfg.open_fraction - frac, 0) / cfg.open_fraction
         if depth + 1 < self.lookahead:
@@ -551,7 +567,18 @@ class OraclePolicy:
         cost = cost[0]
         if self.lookahead == 1 or not np.isfinite(cost).any():
             return cost
-        keep = self._select(p[..., :2], cost[None], cfg.branching[0])[0]
+        # Screen every reachable candidate for dead ends before pruning: the reachable
+        # fraction of a coarse sub-grid of its successor's candidates (cheap: kinematics
+        # only), so that the beam is not filled with cheap steps into cramped states.
+        fin = np.flatnonzero(np.isfinite(cost))
+        kids = st.nxt.take(fin)
+        pk, _ = self._grid(kids)
+        frac = self._steps(kids, pk[:, self._screen]).reachable.reshape(len(fin), -1).mean(1)
+        screened = np.full(len(cost), np.inf)
+        screened[fin] = (cost[fin] + np.where(frac > 0, 0.0, cfg.dead_end)
+                         + cfg.w_open * np.maximum(cfg.open_fraction - frac, 0)
+                         / cfg.open_fraction)
+        keep = self._select(p[..., :2], screened[None], cfg.branching[0])[0]
         keep = keep[keep >= 0]
         value = np.full(len(cost), np.inf)
         value[keep] = cost[keep] + cfg.discount * self._value_below(st.nxt.take(keep), 1,
@@ -580,19 +607,33 @@ class OraclePolicy:
                goal_xy: np.ndarray) -> int:
         """The candidate of lowest search value (ties: the lowest index).
 
-        Fallbacks: when no flagged-reachable candidate is reachable on the true terrain,
-        the flagged-reachable one nearest the nominal foothold; when none is flagged
-        reachable, the nominal candidate (as the nominal policy).
+        Fallbacks, when no flagged-reachable candidate is reachable on the true terrain: the
+        flagged-reachable one nearest the nominal foothold; when none is flagged reachable,
+        the one the true terrain says is reachable and cheapest; when there is none either,
+        the one closest to being reachable (least leg over-extension), so that the gait's
+        attempt has the best chance.
         """
         value = self.evaluate(state, candidates, goal_xy)
         if np.isfinite(value).any():
             return int(np.argmin(value))
         flagged = np.asarray(candidates.reachable, bool)
+        d = np.linalg.norm(candidates.p_WF[:, :2]
+                           - candidates.p_WF[candidates.nominal_index, :2], axis=-1)
         if flagged.any():
-            d = np.linalg.norm(candidates.p_WF[:, :2]
-                               - candidates.p_WF[candidates.nominal_index, :2], axis=-1)
             return int(np.argmin(np.where(flagged, d, np.inf)))
-        return int(candidates.nominal_index)
+        nodes = _nodes_of(state)
+        xy = np.asarray(candidates.p_WF, float)[None, :, :2]
+        p = np.concatenate([xy, self.field.support_height_at(xy)[..., None]], -1)
+        nominal = nominal_foothold_xy(state.p_WF, state.rpy_WB[2], state.swing_leg,
+                                      self.crawl)[None]
+        st, cost = self._level(nodes, p, nominal, goal_xy)
+        if np.isfinite(cost).any():
+            return int(np.argmin(cost[0]))
+        reach = THIGH_LENGTH + SHANK_LENGTH - 0.005
+        over_touch = np.linalg.norm(st.p_B_touch - p_BH[state.swing_leg], axis=-1) - reach
+        over_next = (np.linalg.norm(st.p_B_next - p_BH, axis=-1) - reach).max(-1)
+        over = np.maximum(np.maximum(over_touch, over_next), 0.0)
+        return int(np.lexsort((d, np.round(over, 4)))[0])
 
 
 OracleExpert = OraclePolicy
