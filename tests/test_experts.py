@@ -193,7 +193,11 @@ def test_oracle_avoids_the_step_edge_the_nominal_policy_hits():
     d = oracle.field.edge_distance(c.p_WF[k, :2])
     assert abs(c.p_WF[k_nom, 0] - edge_x) < 1e-9 and d_nom <= 0.005, "setup: nominal on the edge"
     assert c.reachable[k], "the oracle chose an unreachable candidate"
-    assert d >= 0.025, f"the oracle's foothold is {d * 100:.1f} cm from the edge (want >= 2.5)"
+    # Beyond the oracle's own hard edge distance, where a placement error of a few mm puts
+    # the 1 cm foot sphere on the edge.
+    hard = oracle.config.edge_hard
+    assert d >= hard + 0.002, (f"the oracle's foothold is {d * 100:.1f} cm from the edge "
+                               f"(want >= {100 * (hard + 0.002):.1f})")
 
 
 def test_batched_lookahead_candidates_equal_make_candidates():
@@ -235,7 +239,8 @@ def test_oracle_fallback_without_reachable_candidates():
     hm = HeightMap.from_terrain(terrain)
     c = make_candidates(s, hm, CRAWL)
     oracle = OraclePolicy(terrain, CRAWL)
-    none = Candidates(c.p_WF, np.zeros(len(c), bool), c.nominal_index, c.next_states)
+    none = Candidates(c.p_WF, np.zeros(len(c), bool), c.nominal_index, c.next_states,
+                      c.swing_p_WB, c.swing_rpy_WB)
     k = oracle.choose(s, none, hm, terrain.goal)
     assert 0 <= k < len(c), "the fallback must still name a candidate"
     assert c.reachable[k], "nothing is flagged: the oracle takes a truly reachable candidate"

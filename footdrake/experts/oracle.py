@@ -50,7 +50,12 @@ from footdrake.gait.crawl import (
     standing_feet_xy,
     support_margin,
 )
-from footdrake.planning.candidates import CandidateConfig, Candidates, make_candidates
+from footdrake.planning.candidates import (
+    CandidateConfig,
+    Candidates,
+    make_candidates,
+    swing_body_pose,
+)
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import initial_state, transition
 from footdrake.robot.kinematics import rpy_to_matrix
@@ -380,11 +385,21 @@ class OraclePolicy:
         nxt_leg = np.broadcast_to(np.asarray(next_swing_leg(leg))[:, None], (B, n))
         yaw = np.broadcast_to(nodes.rpy_WB[:, 2:3], (B, n))
         p_WB, rpy = body_pose_for_step(feet, nxt_leg, yaw, self.crawl)
-        # During the swing: the new foothold from the parent's body pose.
-        R_par = rpy_to_matrix(nodes.rpy_WB)  # (B, 3, 3)
-        p_B_touch = _body_frame(p_new, nodes.p_WB, R_par)  # (B, n, 3)
+        # During the swing: lift-off point and new foothold from the swing's own body pose
+        # (which sinks or rises with the foothold: planning.candidates.swing_body_pose).
         legs = np.broadcast_to(leg[:, None], (B, n))
+        p_sw, rpy_sw = body_pose_for_step(feet, legs, yaw, self.crawl)  # swing_body_pose
+        up = p_sw[..., 2] > nodes.p_WB[:, None, 2]
+        p_sw[..., :2] = nodes.p_WB[:, None, :2]
+        p_sw = np.where(up[..., None], nodes.p_WB[:, None, :], p_sw)
+        rpy_sw = np.where(up[..., None], nodes.rpy_WB[:, None, :], rpy_sw)
+        R_sw = rpy_to_matrix(rpy_sw)
+        p_B_touch = _body_frame(p_new[..., None, :], p_sw, R_sw)[..., 0, :]
         q_touch, during = _leg_ik(p_B_touch, legs)
+        start = nodes.p_WF[np.arange(B), leg]  # (B, 3) the lift-off point
+        p_B_lift = _body_frame(np.broadcast_to(start[:, None, None, :], (B, n, 1, 3)), p_sw,
+                               R_sw)[..., 0, :]
+        during = during & _leg_ik(p_B_lift, legs)[1]
         # After it: every foot from the next body pose.
         R_next = rpy_to_matrix(rpy)  # (B, n, 3, 3)
         p_B_next = _body_frame(feet, p_WB, R_next)
@@ -418,9 +433,11 @@ class OraclePolicy:
         st = self._steps(nodes, p)
         g = self.candidate_config.grid
         nxt = st.nxt
+        p_sw, rpy_sw = swing_body_pose(state, p[0], self.crawl)
         return Candidates(p_WF=p[0], reachable=st.reachable, nominal_index=(g * g) // 2,
                           next_states=StateBatch(nxt.p_WF, nxt.p_WB, nxt.rpy_WB, nxt.swing_leg,
-                                                 np.full(len(nxt), state.swing_leg)))
+                                                 np.full(len(nxt), state.swing_leg)),
+                          swing_p_WB=p_sw, swing_rpy_WB=rpy_sw)
 
     def step_costs(self, nodes: _Nodes, st: _Steps, idx: np.ndarray, nominal_xy: np.ndarray,
                    goal_xy: np.ndarray, full: bool = True) -> dict[str, np.ndarray]:

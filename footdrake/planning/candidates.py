@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.gait.crawl import CrawlConfig, nominal_foothold_xy
+from footdrake.gait.crawl import CrawlConfig, body_pose_for_step, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
 from footdrake.robot.kinematics import feet_reachable
@@ -31,19 +31,43 @@ class Candidates:
     Attributes:
       p_WF: (n, 3) foothold positions on the perceived terrain surface (at the height the
         foot sphere rests at: HeightMap.support_height).
-      reachable: (n,) whether the leg can reach it during the swing and all four feet stay
-        reachable from the body pose that follows (closed-form kinematics, Table 1 limits).
+      reachable: (n,) whether the leg can reach its lift-off point and the foothold from the
+        swing's body pose, and all four feet stay reachable from the body pose that follows
+        (closed-form kinematics, Table 1 limits).
       nominal_index: the candidate at the nominal foothold (grid centre).
       next_states: F(s, f_i) for every candidate, as a StateBatch.
+      swing_p_WB, swing_rpy_WB: (n, 3) the body pose while the leg swings to f_i
+        (swing_body_pose).
     """
 
     p_WF: np.ndarray
     reachable: np.ndarray
     nominal_index: int
     next_states: StateBatch
+    swing_p_WB: np.ndarray
+    swing_rpy_WB: np.ndarray
 
     def __len__(self) -> int:
         return self.p_WF.shape[0]
+
+
+def swing_body_pose(state: RobotState, p_WF_new: np.ndarray, crawl: CrawlConfig):
+    """Body pose while the state's swing leg moves to each foothold of ``p_WF_new`` (n, 3).
+
+    For a step down the body already sinks and tilts as if the swing foot stood on its new
+    foothold (the gait's body_pose_for_step with the foot moved), so a 5 cm step down stays
+    within the 13 cm leg's reach; for a step up it keeps the state's pose, since rising
+    before lift-off would over-stretch the leg still on the low ground.  The xy is the
+    state's in both cases: inside the support triangle, independent of the foothold.
+    """
+    feet = np.repeat(state.p_WF[None], len(p_WF_new), axis=0)
+    feet[:, state.swing_leg] = p_WF_new
+    p, rpy = body_pose_for_step(feet, state.swing_leg, state.rpy_WB[2], crawl)
+    up = p[:, 2] > state.p_WB[2]
+    p[:, :2] = state.p_WB[:2]
+    p[up] = state.p_WB
+    rpy[up] = state.rpy_WB
+    return p, rpy
 
 
 def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig,
@@ -60,10 +84,16 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     xy = center + offs @ np.array([[c, s], [-s, c]])
     p = np.concatenate([xy, height_map.support_height(xy, FOOT_RADIUS)[:, None]], -1)
     nxt = transition(state, p, crawl)
-    # Reachable during the swing (from the current body pose) and after it (every foot
+    # Reachable during the swing (from the swing's body pose) and after it (every foot
     # from the next body pose).
-    during = feet_reachable(np.broadcast_to(p[:, None, :], (len(p), 4, 3)), state.p_WB,
-                            state.rpy_WB)[:, leg]
+    # The swing body pose must reach both the foot's lift-off point and the new foothold.
+    p_sw, rpy_sw = swing_body_pose(state, p, crawl)
+    ends = np.broadcast_to(np.stack([state.p_WF[leg], np.zeros(3)]), (len(p), 2, 3)).copy()
+    ends[:, 1] = p
+    reach = [feet_reachable(np.broadcast_to(ends[:, j, None, :], (len(p), 4, 3)), p_sw,
+                            rpy_sw)[:, leg] for j in range(2)]
+    during = reach[0] & reach[1]
     after = feet_reachable(nxt.p_WF, nxt.p_WB, nxt.rpy_WB).all(axis=-1)
     return Candidates(p_WF=p, reachable=during & after,
-                      nominal_index=(config.grid * config.grid) // 2, next_states=nxt)
+                      nominal_index=(config.grid * config.grid) // 2, next_states=nxt,
+                      swing_p_WB=p_sw, swing_rpy_WB=rpy_sw)

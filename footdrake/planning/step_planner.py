@@ -102,7 +102,8 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     target = candidates.p_WF[k]
     apex = float(swing_apex(problem.height_map, feet[leg], target, crawl.step_clearance))
     new_plan = StepPlan(plan.index + 1, leg, plan.t_end, crawl.step_duration, feet, target,
-                        plan.p_WB_step, plan.rpy_step, state.p_WB, state.rpy_WB, apex, k)
+                        plan.p_WB_step, plan.rpy_step, candidates.swing_p_WB[k],
+                        candidates.swing_rpy_WB[k], apex, k)
     return replace(ps, plan=new_plan, footholds=footholds, failed_actions=failed,
                    decisions=ps.decisions + 1,
                    chosen_unreachable=not bool(candidates.reachable[k]))
