@@ -92,12 +92,12 @@ def closed_loop(terrain_name: str, policy: str, duration: float, model: str | No
 def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
     """Median `proposed` decision time (candidates + eq. 4) over demonstration states, for
     square candidate grids of each size."""
+    from footdrake.gait.crawl import CRAWL_ORDER, standing_feet_xy
     from footdrake.learning.model import default_model_path, load_model
     from footdrake.learning.policies import ValueFunctionPolicy
     from footdrake.planning.candidates import CandidateConfig, make_candidates
     from footdrake.planning.transition import initial_state
     from footdrake.terrain.builtin import get_builtin, training_terrain_names
-    from footdrake.gait.crawl import CRAWL_ORDER, standing_feet_xy
 
     model = load_model(model_path or default_model_path())
     policy = ValueFunctionPolicy(model, "proposed")
@@ -111,7 +111,8 @@ def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
                        np.asarray(t.goal, float)))
     out = {}
     for g in grids:
-        cfg = CandidateConfig(grid=g, spacing=model.candidates.spacing * 11 / g)
+        cfg = CandidateConfig.square(g, 0.5 * (model.candidates.grid_x - 1)
+                                     * model.candidates.spacing_x)
         times = []
         for _ in range(max(repeats, 1) * 5):
             for s, hm, goal in states:
@@ -194,8 +195,7 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
         log(f"  repeat {k + 1}/{cfg.repeats}: bare plant {plant[-1]:.1f}x, "
             f"closed loop {closed[-1]:.1f}x real time")
     from footdrake.planning.candidates import CandidateConfig
-    g = CandidateConfig().grid
-    n_candidates = g * g
+    n_candidates = CandidateConfig().count
     by_n = decision_latency_by_candidates(model, cfg.candidate_grids, cfg.repeats)
     ik_ms, cf_us = ik_timings(cfg.ik_samples)
     train_s, qp1, qp10, qp_size = training_timings(demos, cfg.repeats)

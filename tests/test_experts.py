@@ -100,12 +100,13 @@ BAD_FILES = [
     ("demonstrations", lambda d: d.update(demonstrations={})),
     ("crawl.speed", lambda d: d["crawl"].update(speed=1.0)),
     ("crawl.stride", lambda d: d["crawl"].update(stride="far")),
-    ("candidates.grid", lambda d: d["candidates"].update(grid=1.5)),
+    ("candidates.grid_x", lambda d: d["candidates"].update(grid_x=1.5)),
     ("terrains.test_step.boxes[0].size",
      lambda d: d["terrains"]["test_step"]["boxes"][0].update(size=[0.3, -1.0, 0.02])),
     ("terrains.test_step.name", lambda d: d["terrains"]["test_step"].update(name="other")),
     ("demonstrations[3].terrain", lambda d: d["demonstrations"][3].update(terrain="nowhere")),
-    ("demonstrations[3].chosen", lambda d: d["demonstrations"][3].update(chosen=121)),
+    ("demonstrations[3].chosen",
+     lambda d: d["demonstrations"][3].update(chosen=CandidateConfig().count)),
     ("demonstrations[3].chosen", lambda d: d["demonstrations"][3].update(chosen=-1)),
     ("demonstrations[3].chosen", lambda d: d["demonstrations"][3].update(chosen=True)),
     ("demonstrations[3].chosen",
@@ -320,7 +321,8 @@ def test_interactive_collection_with_a_script():
     assert len(demos) == 3, "the demonstrations before quitting are kept"
     assert all(d.expert == "interactive" and d.reachable[d.chosen] for d in demos.demonstrations)
     for d in demos.demonstrations:
-        default = 60 if d.reachable[60] else int(np.flatnonzero(d.reachable)[0])
+        nom = CandidateConfig().nominal_index
+        default = nom if d.reachable[nom] else int(np.flatnonzero(d.reachable)[0])
         assert d.chosen == default, "an empty answer takes the default candidate"
 
 

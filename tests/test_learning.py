@@ -97,7 +97,9 @@ def planted_expert(state, c, hm, goal, crawl, gamma=0.9):
 
 def walk_demos(n_demos=29, seed=0, expert=edge_expert, steps_per_walk=10) -> DemoSet:
     """Demonstrations along expert walks over step terrains (transition model only)."""
-    crawl, cc, perc = CrawlConfig(), CandidateConfig(), PerceptionConfig()
+    # A coarse 11 x 11 grid (1.2 cm): these synthetic tasks test the learners, and distinct
+    # neighbours make "the expert's action ranked first" a sharp question.
+    crawl, cc, perc = CrawlConfig(), CandidateConfig(11, 11, 0.012, 0.012), PerceptionConfig()
     demos, k = [], 0
     while len(demos) < n_demos:
         t = step_terrain(k)
@@ -455,15 +457,19 @@ def test_value_function_ranks_the_planted_experts_choice_first():
     # The expert is eq. 4 with a planted V* on linear features; eq. 7 (margin part, beta = 0)
     # with 3 sub-optimal instances per demonstration must recover a V that puts the
     # expert's action first among *all* reachable candidates on most training states.
-    ds = walk_demos(29, expert=planted_expert)
-    m = M.train(ds, M.TrainConfig(beta=0.0))
-    pol = ValueFunctionPolicy(m, "lee2006")
-    hits = 0
-    for d in ds.demonstrations:
-        hm = ds.height_map(d)
-        c = make_candidates(d.state, hm, ds.crawl, ds.candidates)
-        hits += pol.choose(d.state, c, hm, d.goal_xy) == d.chosen
-    assert hits > len(ds) / 2, f"expert's action ranked first on only {hits}/{len(ds)}"
+    # Pooled over three independent demonstration sets, so that the property does not hang
+    # on one draw of 87 margin constraints.
+    hits = total = 0
+    for seed in range(3):
+        ds = walk_demos(29, seed=seed, expert=planted_expert)
+        m = M.train(ds, M.TrainConfig(beta=0.0))
+        pol = ValueFunctionPolicy(m, "lee2006")
+        for d in ds.demonstrations:
+            hm = ds.height_map(d)
+            c = make_candidates(d.state, hm, ds.crawl, ds.candidates)
+            hits += pol.choose(d.state, c, hm, d.goal_xy) == d.chosen
+        total += len(ds)
+    assert hits > total / 2, f"expert's action ranked first on only {hits}/{total}"
 
 
 def test_train_rejects_a_demo_whose_choice_is_unreachable(demos):
@@ -515,7 +521,7 @@ def test_model_round_trip(tmp_path, demos, model):
     (lambda d: d["value_functions"].pop("lee2006"), "value_functions.lee2006"),
     (lambda d: d["templates"]["medium"]["heights"][0].pop(), "templates.medium.heights"),
     (lambda d: d["configs"]["crawl"].update(stride="long"), "configs.crawl.stride"),
-    (lambda d: d["configs"]["candidates"].update(grid=11.5), "configs.candidates.grid"),
+    (lambda d: d["configs"]["candidates"].update(grid_x=11.5), "configs.candidates.grid_x"),
     (lambda d: d["configs"]["reward"].update(bonus=1.0), "configs.reward.bonus"),
 ])
 def test_malformed_model_files_name_the_field(tmp_path, model, edit, field):

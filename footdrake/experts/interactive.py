@@ -42,19 +42,19 @@ class StopDemonstrations(Exception):
     """The person ended the session (typed "q" or the input ended)."""
 
 
-def candidate_grid_text(candidates: Candidates, grid: int, reference_z: float) -> str:
+def candidate_grid_text(candidates: Candidates, reference_z: float) -> str:
     """The candidate grid as text, forward (+x of the robot) up, left (+y) on the left:
     each cell shows the candidate number and its height relative to ``reference_z`` in mm;
     unreachable candidates are shown as ``--``."""
     n = len(candidates)
-    if grid * grid != n:
-        grid = int(round(np.sqrt(n)))
+    gx = candidates.grid_x
+    gy = -(-n // gx)
     lines = []
-    # make_candidates: index = row * grid + col, col along the robot's x, row along its y.
-    for col in range(grid - 1, -1, -1):
+    # make_candidates: index = row * grid_x + col, col along the robot's x, row along its y.
+    for col in range(gx - 1, -1, -1):
         cells = []
-        for row in range(grid - 1, -1, -1):
-            i = row * grid + col
+        for row in range(gy - 1, -1, -1):
+            i = row * gx + col
             if i >= n:
                 continue
             dz = (candidates.p_WF[i, 2] - reference_z) * 1000
@@ -109,8 +109,7 @@ class InteractiveExpert:
     def __init__(self, meshcat=None, input_fn: Callable[[str], str] | None = input,
                  output_fn: Callable[[str], None] = print, terrain: Terrain | None = None,
                  use_buttons: bool | None = None, poll_interval: float = 0.05,
-                 sleep_fn: Callable[[float], None] = time.sleep, timeout: float | None = None,
-                 grid: int | None = None):
+                 sleep_fn: Callable[[float], None] = time.sleep, timeout: float | None = None):
         self.meshcat = meshcat
         self.input_fn = input_fn
         self.output_fn = output_fn
@@ -122,7 +121,6 @@ class InteractiveExpert:
         self.poll_interval = float(poll_interval)
         self.sleep_fn = sleep_fn
         self.timeout = timeout
-        self.grid = grid
         self.decisions = 0
         self._reader: _LineReader | None = None
         self._controls = False
@@ -201,14 +199,13 @@ class InteractiveExpert:
     # --------------------------------------------------------------- the choice
 
     def _prompt_text(self, state: RobotState, candidates: Candidates, goal_xy) -> str:
-        grid = self.grid or int(round(np.sqrt(len(candidates))))
         leg = state.swing_leg
         ahead = float(np.linalg.norm(np.asarray(goal_xy, float)[:2] - state.p_WB[:2]))
         head = (f"decision {self.decisions + 1}: swing leg {LEGS[leg]}, body at "
                 f"({state.p_WB[0]:.3f}, {state.p_WB[1]:.3f}), goal {ahead:.2f} m away\n"
                 f"candidates (forward up, left on the left; number, * nominal, height in mm "
                 f"relative to the swing foot; -- unreachable):")
-        return head + "\n" + candidate_grid_text(candidates, grid, float(state.p_WF[leg, 2]))
+        return head + "\n" + candidate_grid_text(candidates, float(state.p_WF[leg, 2]))
 
     def _parse(self, text: str | None, candidates: Candidates, default: int) -> int | None:
         """A typed answer -> a candidate index, or None (with a message) to ask again.

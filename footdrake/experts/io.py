@@ -235,7 +235,7 @@ def _demonstration(src: str, i: int, obj: Any, terrains: dict[str, Terrain],
     cands = _array(src, f"{field}.candidates", obj["candidates"], (None, 3))
     if len(cands) != n_candidates:
         raise InputError(src, f"{field}.candidates",
-                         f"expected {n_candidates} candidates (candidates.grid squared), "
+                         f"expected {n_candidates} candidates (candidates.grid_x * grid_y), "
                          f"got {len(cands)}")
     reach = obj["reachable"]
     if not isinstance(reach, list) or len(reach) != len(cands):
@@ -274,14 +274,16 @@ def demos_from_dict(doc: Any, source: str) -> DemoSet:
     _check_keys(src, "", doc, _TOP_KEYS)
     crawl = _config(src, "crawl", doc["crawl"], CrawlConfig)
     cand = _config(src, "candidates", doc["candidates"], CandidateConfig)
-    if cand.grid < 1:
-        raise InputError(src, "candidates.grid", f"must be >= 1, got {cand.grid}")
+    for name in ("grid_x", "grid_y"):
+        if getattr(cand, name) < 1:
+            raise InputError(src, f"candidates.{name}",
+                             f"must be >= 1, got {getattr(cand, name)}")
     perception = _config(src, "perception", doc["perception"], PerceptionConfig)
     terrains = _terrains(src, doc["terrains"])
     raw = doc["demonstrations"]
     if not isinstance(raw, list):
         raise InputError(src, "demonstrations", f"expected a list, got {_describe(raw)}")
-    demos = tuple(_demonstration(src, i, d, terrains, cand.grid * cand.grid)
+    demos = tuple(_demonstration(src, i, d, terrains, cand.count)
                   for i, d in enumerate(raw))
     return DemoSet(demonstrations=demos, crawl=crawl, candidates=cand, perception=perception)
 

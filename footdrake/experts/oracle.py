@@ -362,12 +362,11 @@ class OraclePolicy:
         cfg = self.config
         self.field = TerrainField(terrain, cfg.field_resolution,
                                   edge_tolerance=cfg.edge_tolerance)
-        g = self.candidate_config.grid
-        k = (np.arange(g) - (g - 1) / 2) * self.candidate_config.spacing
-        DX, DY = np.meshgrid(k, k)
-        self._offsets = np.stack([DX.ravel(), DY.ravel()], -1)  # (n, 2), as make_candidates
-        sub = np.unique(np.round(np.linspace(0, g - 1, min(g, 5))).astype(int))
-        self._screen = (sub[:, None] * g + sub[None, :]).ravel()  # a coarse sub-grid
+        cc = self.candidate_config
+        self._offsets = cc.offsets()  # (n, 2), as make_candidates
+        sx = np.unique(np.round(np.linspace(0, cc.grid_x - 1, min(cc.grid_x, 5))).astype(int))
+        sy = np.unique(np.round(np.linspace(0, cc.grid_y - 1, min(cc.grid_y, 5))).astype(int))
+        self._screen = (sy[:, None] * cc.grid_x + sx[None, :]).ravel()  # a coarse sub-grid
 
     # ----------------------------------------------------------------- model pieces
 
@@ -431,13 +430,14 @@ class OraclePolicy:
         nodes = _nodes_of(state)
         p, _ = self._grid(nodes)
         st = self._steps(nodes, p)
-        g = self.candidate_config.grid
         nxt = st.nxt
         p_sw, rpy_sw = swing_body_pose(state, p[0], self.crawl)
-        return Candidates(p_WF=p[0], reachable=st.reachable, nominal_index=(g * g) // 2,
+        return Candidates(p_WF=p[0], reachable=st.reachable,
+                          nominal_index=self.candidate_config.nominal_index,
                           next_states=StateBatch(nxt.p_WF, nxt.p_WB, nxt.rpy_WB, nxt.swing_leg,
                                                  np.full(len(nxt), state.swing_leg)),
-                          swing_p_WB=p_sw, swing_rpy_WB=rpy_sw)
+                          swing_p_WB=p_sw, swing_rpy_WB=rpy_sw,
+                          grid_x=self.candidate_config.grid_x)
 
     def step_costs(self, nodes: _Nodes, st: _Steps, idx: np.ndarray, nominal_xy: np.ndarray,
                    goal_xy: np.ndarray, full: bool = True) -> dict[str, np.ndarray]:

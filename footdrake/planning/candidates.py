@@ -16,12 +16,43 @@ from footdrake.terrain.heightmap import HeightMap
 
 @dataclass
 class CandidateConfig:
-    """A square grid of candidates around the nominal foothold."""
+    """A rectangular grid of candidates around the nominal foothold, in the heading frame.
 
-    grid: int = 11
-    """Candidates per side: grid * grid candidates (121 by default)."""
-    spacing: float = 0.012
-    """Distance between neighbouring candidates [m]."""
+    Longer along the heading than across it: a foothold may move well forward or back to
+    dodge a step edge, but drifting sideways narrows the stance and its support triangles.
+    """
+
+    grid_x: int = 15
+    """Candidates along the heading."""
+    grid_y: int = 9
+    """Candidates across the heading."""
+    spacing_x: float = 0.006
+    """Distance between neighbouring candidates along the heading [m]."""
+    spacing_y: float = 0.006
+    """Distance between neighbouring candidates across the heading [m]."""
+
+    @property
+    def count(self) -> int:
+        return self.grid_x * self.grid_y
+
+    @property
+    def nominal_index(self) -> int:
+        """The grid centre (the nominal foothold itself when both sizes are odd)."""
+        return (self.grid_y // 2) * self.grid_x + self.grid_x // 2
+
+    def offsets(self) -> np.ndarray:
+        """(count, 2) offsets from the nominal foothold (forward, left) in the heading
+        frame; index iy * grid_x + ix, x varying fastest."""
+        kx = (np.arange(self.grid_x) - (self.grid_x - 1) / 2) * self.spacing_x
+        ky = (np.arange(self.grid_y) - (self.grid_y - 1) / 2) * self.spacing_y
+        DX, DY = np.meshgrid(kx, ky)
+        return np.stack([DX.ravel(), DY.ravel()], -1)
+
+    @staticmethod
+    def square(n_side: int, half_width: float) -> CandidateConfig:
+        """An n x n grid spanning +-half_width both ways (for the latency-vs-size curve)."""
+        spacing = 2 * half_width / max(n_side - 1, 1)
+        return CandidateConfig(n_side, n_side, spacing, spacing)
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,6 +69,7 @@ class Candidates:
       next_states: F(s, f_i) for every candidate, as a StateBatch.
       swing_p_WB, swing_rpy_WB: (n, 3) the body pose while the leg swings to f_i
         (swing_body_pose).
+      grid_x: candidates per grid row (along the heading); rows are across it.
     """
 
     p_WF: np.ndarray
@@ -46,6 +78,7 @@ class Candidates:
     next_states: StateBatch
     swing_p_WB: np.ndarray
     swing_rpy_WB: np.ndarray
+    grid_x: int = 1
 
     def __len__(self) -> int:
         return self.p_WF.shape[0]
@@ -77,9 +110,7 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     leg = state.swing_leg
     yaw = state.rpy_WB[2]
     center = nominal_foothold_xy(state.p_WF, yaw, leg, crawl)
-    k = (np.arange(config.grid) - (config.grid - 1) / 2) * config.spacing
-    DX, DY = np.meshgrid(k, k)
-    offs = np.stack([DX.ravel(), DY.ravel()], -1)
+    offs = config.offsets()
     c, s = np.cos(yaw), np.sin(yaw)
     xy = center + offs @ np.array([[c, s], [-s, c]])
     p = np.concatenate([xy, height_map.support_height(xy, FOOT_RADIUS)[:, None]], -1)
@@ -95,5 +126,5 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     during = reach[0] & reach[1]
     after = feet_reachable(nxt.p_WF, nxt.p_WB, nxt.rpy_WB).all(axis=-1)
     return Candidates(p_WF=p, reachable=during & after,
-                      nominal_index=(config.grid * config.grid) // 2, next_states=nxt,
-                      swing_p_WB=p_sw, swing_rpy_WB=rpy_sw)
+                      nominal_index=config.nominal_index, next_states=nxt,
+                      swing_p_WB=p_sw, swing_rpy_WB=rpy_sw, grid_x=config.grid_x)
