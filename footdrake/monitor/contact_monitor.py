@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -109,8 +110,10 @@ class ContactMonitor(LeafSystem):
     def get_monitor_state(self, context) -> MonitorState:
         return MonitorState.from_vector(context.get_discrete_state(self._state_index).get_value())
 
-    def reset_after_fall(self, context) -> None:
-        """Clears the fallen flag and contact history after the robot was re-placed."""
-        s = self.get_monitor_state(context)
-        context.get_mutable_discrete_state(self._state_index).SetFromVector(
-            s.recovered().to_vector())
+    def reset_after_fall(self, context, count_fall: bool = False) -> None:
+        """Clears the fallen flag and contact history after the robot was re-placed;
+        ``count_fall`` adds a fall the monitor did not see itself (a stuck robot)."""
+        s = self.get_monitor_state(context).recovered()
+        if count_fall:
+            s = replace(s, falls=s.falls + 1)
+        context.get_mutable_discrete_state(self._state_index).SetFromVector(s.to_vector())

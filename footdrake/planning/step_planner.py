@@ -33,6 +33,9 @@ class PlannerState:
     failed_actions: int = 0
     decisions: int = 0
     chosen_unreachable: bool = False
+    stuck: bool = False
+    """No candidate is reachable even without stability margin: the robot cannot go on by
+    itself, and the run loop re-places it (counted as a fall-over, like the paper's)."""
 
     def __deepcopy__(self, memo):
         # Immutable (frozen, arrays never written): pydrake copies abstract state on every
@@ -69,6 +72,29 @@ def heading_toward(goal_xy, p_xy, yaw_now: float, max_change: float) -> float:
     return float(yaw_now + np.clip(delta, -max_change, max_change))
 
 
+RECOVERY_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
+"""Fractions of the crawl's stability margin tried in turn when no candidate is reachable."""
+
+
+def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: PlanningProblem):
+    """The planning state and its candidates for ``leg``.
+
+    When a foot was left behind (a missed step, a foot wedged at a step face) the body
+    pose that keeps the full stability margin may put every candidate out of reach, and
+    the crawl would stall there for good.  Then the margin is traded for reach: it is
+    halved, then dropped, until some candidate is reachable (the robot is still statically
+    stable, inside its support triangle, just with less margin).
+    """
+    for fraction in RECOVERY_MARGIN_FRACTIONS:
+        crawl = replace(problem.crawl,
+                        stability_margin=fraction * problem.crawl.stability_margin)
+        state = initial_state(feet, yaw, crawl, leg)
+        candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
+        if candidates.reachable.any():
+            break
+    return state, candidates
+
+
 def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolicy,
               problem: PlanningProblem, latencies: list | None = None) -> PlannerState:
     """Closes the current step and plans the next one (the FootholdPlanner's update).
@@ -94,8 +120,12 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     yaw = heading_toward(problem.goal_xy, feet[:, :2].mean(0), plan.rpy_step[2],
                          problem.max_yaw_rate)
     t0 = time.perf_counter()
-    state = initial_state(feet, yaw, crawl, leg)
-    candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
+    state, candidates = candidates_with_recovery(feet, yaw, leg, problem)
+    if not candidates.reachable.any():
+        # Hold still where we stand until the run loop re-places the robot.
+        hold = standing_plan(feet, plan.p_WB_step, plan.rpy_step, plan.t_end, crawl.step_duration)
+        return replace(ps, plan=replace(hold, index=plan.index + 1), footholds=footholds,
+                       failed_actions=failed, stuck=True, chosen_unreachable=False)
     k = int(policy.choose(state, candidates, problem.height_map, problem.goal_xy))
     if latencies is not None:
         latencies.append(time.perf_counter() - t0)

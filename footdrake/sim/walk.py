@@ -66,8 +66,9 @@ def body_xy(walk: WalkDiagram, context) -> np.ndarray:
     return walk.plant.EvalBodyPoseInWorld(plant_context, body).translation()
 
 
-def replace_after_fall(walk: WalkDiagram, simulator, goal_xy) -> None:
-    """Re-places the robot upright at its current (x, y), facing the goal."""
+def replace_after_fall(walk: WalkDiagram, simulator, goal_xy, stuck: bool = False) -> None:
+    """Re-places the robot upright at its current (x, y), facing the goal; ``stuck`` when
+    the planner found no reachable foothold (then the fall is counted here)."""
     context = simulator.get_mutable_context()
     t = context.get_time()
     xy = body_xy(walk, context)[:2]
@@ -82,7 +83,8 @@ def replace_after_fall(walk: WalkDiagram, simulator, goal_xy) -> None:
     walk.planner.set_planner_state(planner_context, replace(
         new, footholds=old.footholds, failed_actions=old.failed_actions,
         decisions=old.decisions))
-    walk.monitor.reset_after_fall(walk.monitor.GetMyMutableContextFromRoot(context))
+    walk.monitor.reset_after_fall(walk.monitor.GetMyMutableContextFromRoot(context),
+                                  count_fall=stuck)
 
 
 @dataclass
@@ -142,8 +144,9 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
             reached = True
             break
         metrics = walk.monitor.metrics_output.Eval(walk.monitor.GetMyContextFromRoot(context))
-        if metrics[2] > 0.5:
-            replace_after_fall(walk, simulator, goal)
+        stuck = walk.planner.get_planner_state(walk.planner.GetMyContextFromRoot(context)).stuck
+        if metrics[2] > 0.5 or stuck:
+            replace_after_fall(walk, simulator, goal, stuck=stuck and metrics[2] <= 0.5)
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.close()
