@@ -58,6 +58,21 @@ def load_json(path: str | os.PathLike) -> Any:
         raise InputError(str(path), f"line {e.lineno}", f"invalid JSON: {e.msg}") from None
 
 
+def describe_json_value(v: Any) -> str:
+    """A short description of a JSON value for error messages ("a list of length 3")."""
+    if isinstance(v, bool):
+        return f"boolean {str(v).lower()}"
+    if v is None:
+        return "null"
+    if isinstance(v, list):
+        return f"a list of length {len(v)}"
+    if isinstance(v, dict):
+        return "an object"
+    if isinstance(v, str):
+        return f"string {v!r}"
+    return repr(v)
+
+
 def check_format(source: str, obj: Any, expected: str) -> dict:
     """Checks that a loaded JSON document is an object carrying the expected format tag."""
     if not isinstance(obj, dict):

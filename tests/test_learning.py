@@ -25,9 +25,6 @@ from footdrake.learning.features import (
     BODY_CLEARANCE_CAP,
     FOOTHOLD_FEATURE_NAMES,
     LINEAR_FEATURE_NAMES,
-    fast_height_at,
-    fast_max_along_segments,
-    fast_patch,
     foothold_features,
     linear_features,
     step_edge_distance,
@@ -134,21 +131,31 @@ def model(demos):
 
 # ----------------------------------------------------------------------------- features
 
-def test_fast_lookups_equal_heightmap_methods():
+def _reference_height_at(hm, xy):
+    """The plain nearest-cell look-up with a mask (what HeightMap.height_at must equal)."""
+    ij = np.rint((xy - hm.origin) / hm.resolution).astype(int)
+    ny, nx = hm.heights.shape
+    inside = (ij[..., 0] >= 0) & (ij[..., 0] < nx) & (ij[..., 1] >= 0) & (ij[..., 1] < ny)
+    return np.where(inside, hm.heights[np.clip(ij[..., 1], 0, ny - 1),
+                                       np.clip(ij[..., 0], 0, nx - 1)], 0.0)
+
+
+def test_heightmap_lookups_equal_the_plain_reference():
     t = Terrain("t", (0, 0), (1, 0), (Box((0.3, 0.1, 0.02), (0.2, 0.1, 0.04)),))
     hm = HeightMap.from_terrain(t, noise_std=0.002, seed=4)
     rng = np.random.default_rng(0)
     xy = rng.uniform(-1.0, 2.0, size=(300, 7, 2))  # many outside the grid
-    assert np.array_equal(fast_height_at(hm, xy), hm.height_at(xy))
+    assert np.array_equal(hm.height_at(xy), _reference_height_at(hm, xy))
     c = rng.uniform(-0.5, 1.5, size=(50, 2))
-    assert np.array_equal(fast_patch(hm, c, 0.12, 7), hm.patch(c, 0.12, 7))
+    offs = (np.arange(7) - 3) * (0.12 / 6)
+    OX, OY = np.meshgrid(offs, offs)
+    ref = _reference_height_at(hm, c[:, None, None, :] + np.stack([OX, OY], -1))
+    assert np.array_equal(hm.patch(c, 0.12, 7), ref)
     b = c + rng.uniform(-0.15, 0.15, size=c.shape)
-    assert np.array_equal(fast_max_along_segments(hm, c, b, 0.02),
-                          hm.max_along_segments(c, b, 0.02))
     # The reward's swing apex is the gait's (gait/swing.py).
     p0 = np.concatenate([c, hm.height_at(c)[:, None]], -1)
     p1 = np.concatenate([b, hm.height_at(b)[:, None]], -1)
-    top = np.maximum(fast_max_along_segments(hm, c, b, RewardWeights().swing_half_width),
+    top = np.maximum(hm.max_along_segments(c, b, RewardWeights().swing_half_width),
                      np.maximum(p0[:, 2], p1[:, 2]))
     assert np.array_equal(top + 0.025, swing_apex(hm, p0, p1, 0.025))
     cfg = TemplateConfig()

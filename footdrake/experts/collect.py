@@ -102,6 +102,22 @@ def _max_steps(terrain: Terrain, crawl: CrawlConfig) -> int:
     return int(2 * terrain.length / (0.25 * crawl.stride)) + 40
 
 
+def prepare_collection(terrains, count, seed, crawl, candidate_config, perception,
+                       allow_test_terrains):
+    """What every collector does first: default configs, checked terrains, the seeded
+    generator and one perception seed per terrain."""
+    crawl = crawl or CrawlConfig()
+    candidate_config = candidate_config or CandidateConfig()
+    perception = perception or PerceptionConfig()
+    if int(count) < 1:
+        raise InputError("--count", str(count), "must be >= 1")
+    check_demonstration_terrains(terrains, allow_test_terrains)
+    terrains = unique_terrains(terrains)
+    rng = np.random.default_rng(seed)
+    hm_seeds = rng.integers(0, 2**31 - 1, size=len(terrains))
+    return crawl, candidate_config, perception, terrains, rng, hm_seeds
+
+
 def collect_oracle_demonstrations(terrains: list[Terrain], count: int = DEFAULT_COUNT,
                                   seed: int = 0, crawl: CrawlConfig | None = None,
                                   candidate_config: CandidateConfig | None = None,
@@ -128,15 +144,8 @@ def collect_oracle_demonstrations(terrains: list[Terrain], count: int = DEFAULT_
     Raises:
       InputError: a test terrain without the override, no terrains, count < 1.
     """
-    crawl = crawl or CrawlConfig()
-    candidate_config = candidate_config or CandidateConfig()
-    perception = perception or PerceptionConfig()
-    if int(count) < 1:
-        raise InputError("--count", str(count), "must be >= 1")
-    check_demonstration_terrains(terrains, allow_test_terrains)
-    terrains = unique_terrains(terrains)
-    rng = np.random.default_rng(seed)
-    hm_seeds = rng.integers(0, 2**31 - 1, size=len(terrains))
+    crawl, candidate_config, perception, terrains, rng, hm_seeds = prepare_collection(
+        terrains, count, seed, crawl, candidate_config, perception, allow_test_terrains)
     walks, pools = [], []
     for terrain, hm_seed in zip(terrains, hm_seeds, strict=True):
         if progress is not None:

@@ -24,7 +24,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from footdrake.errors import InputError
 from footdrake.experts.dataset import Demonstration, DemoSet
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.planning.candidates import CandidateConfig, Candidates
@@ -371,20 +370,12 @@ def collect_interactive_demonstrations(expert: InteractiveExpert, terrains: list
     from footdrake.experts.collect import (
         _max_steps,
         allocate,
-        check_demonstration_terrains,
-        unique_terrains,
+        prepare_collection,
     )
     from footdrake.experts.oracle import rollout, start_state
 
-    crawl = crawl or CrawlConfig()
-    candidate_config = candidate_config or CandidateConfig()
-    perception = perception or PerceptionConfig()
-    if int(count) < 1:
-        raise InputError("--count", str(count), "must be >= 1")
-    check_demonstration_terrains(terrains, allow_test_terrains)
-    terrains = unique_terrains(terrains)
-    rng = np.random.default_rng(seed)
-    hm_seeds = rng.integers(0, 2**31 - 1, size=len(terrains))
+    crawl, candidate_config, perception, terrains, rng, hm_seeds = prepare_collection(
+        terrains, count, seed, crawl, candidate_config, perception, allow_test_terrains)
     alloc = allocate(int(count), [_max_steps(t, crawl) for t in terrains], rng)
     demos: list[Demonstration] = []
     for terrain, hm_seed, k in zip(terrains, hm_seeds, alloc, strict=True):

@@ -35,7 +35,7 @@ import numpy as np
 from footdrake.errors import InputError
 from footdrake.experts.dataset import DEMOS_FORMAT, Demonstration, DemoSet
 from footdrake.gait.crawl import CrawlConfig
-from footdrake.io import atomic_write_json, check_format, load_json
+from footdrake.io import atomic_write_json, check_format, describe_json_value, load_json
 from footdrake.planning.candidates import CandidateConfig
 from footdrake.planning.state import RobotState
 from footdrake.terrain.heightmap import PerceptionConfig
@@ -98,18 +98,7 @@ def save_demos(demoset: DemoSet, path: str | os.PathLike) -> None:
 # ----------------------------------------------------------------------------- load
 
 
-def _describe(v: Any) -> str:
-    if isinstance(v, bool):
-        return f"boolean {str(v).lower()}"
-    if v is None:
-        return "null"
-    if isinstance(v, list):
-        return f"a list of length {len(v)}"
-    if isinstance(v, dict):
-        return "an object"
-    if isinstance(v, str):
-        return f"string {v!r}"
-    return repr(v)
+_describe = describe_json_value
 
 
 def _is_number(v: Any) -> bool:

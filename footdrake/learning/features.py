@@ -21,7 +21,6 @@ shared with the reward of section III.A (planning/reward.py).
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,68 +104,6 @@ class FeatureConfig:
 
 # ----------------------------------------------------------------------------- sampling
 
-# HeightMap.height_at is the hot spot of every decision (tens of thousands of look-ups).
-# The same nearest-cell look-up on a copy of the grid padded with a ring of zeros (the
-# height outside the grid) needs no mask and no second clip; it is about twice as fast and
-# returns identical values (tests/test_learning.py checks it).  One padded copy per map,
-# dropped with the map.
-_PADDED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _padded(height_map: HeightMap) -> tuple[np.ndarray, int, int, int]:
-    got = _PADDED.get(height_map)
-    if got is None:
-        ny, nx = height_map.heights.shape
-        got = (np.pad(np.asarray(height_map.heights, float), 1).ravel(), nx, ny, nx + 2)
-        _PADDED[height_map] = got
-    return got
-
-
-def fast_height_at(height_map: HeightMap, xy: np.ndarray) -> np.ndarray:
-    """Exactly ``height_map.height_at(xy)`` (nearest cell, 0 outside the grid), faster."""
-    flat, nx, ny, w = _padded(height_map)
-    f = (np.asarray(xy, float) - height_map.origin) / height_map.resolution
-    ix = np.clip(np.rint(f[..., 0]), -1, nx).astype(np.intp) + 1
-    iy = np.clip(np.rint(f[..., 1]), -1, ny).astype(np.intp) + 1
-    return flat[iy * w + ix]
-
-
-_OFFSETS: dict[tuple[float, int], np.ndarray] = {}
-
-
-def patch_offsets(size: float, n: int) -> np.ndarray:
-    """(n, n, 2) xy offsets of an n x n patch of side ``size`` (rows along y), as
-    HeightMap.patch samples it."""
-    key = (float(size), int(n))
-    if key not in _OFFSETS:
-        offs = (np.arange(n) - (n - 1) / 2) * (size / max(n - 1, 1))
-        OX, OY = np.meshgrid(offs, offs)
-        _OFFSETS[key] = np.stack([OX, OY], axis=-1)
-    return _OFFSETS[key]
-
-
-def fast_patch(height_map: HeightMap, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
-    """Exactly ``height_map.patch(center_xy, size, n)``: (..., n, n), faster."""
-    pts = np.asarray(center_xy, float)[..., None, None, :] + patch_offsets(size, n)
-    return fast_height_at(height_map, pts)
-
-
-def fast_max_along_segments(height_map: HeightMap, a_xy: np.ndarray, b_xy: np.ndarray,
-                            half_width: float, samples: int = 16) -> np.ndarray:
-    """Exactly ``height_map.max_along_segments(a_xy, b_xy, half_width, samples)`` (the
-    highest height within ``half_width`` of each segment a -> b), in one look-up."""
-    a = np.asarray(a_xy, float)
-    b = np.asarray(b_xy, float)
-    s = np.linspace(0.0, 1.0, samples)
-    pts = a[..., None, :] + s[:, None] * (b - a)[..., None, :]  # (..., samples, 2)
-    d = b - a
-    n = np.linalg.norm(d, axis=-1, keepdims=True)
-    perp = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.maximum(n, 1e-9)
-    off = perp[..., None, :] * half_width
-    allpts = np.stack([pts, pts - off, pts + off], -3)  # (..., 3, samples, 2)
-    return fast_height_at(height_map, allpts).max(axis=(-2, -1))
-
-
 # ----------------------------------------------------------------------------- features
 
 def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMap) -> np.ndarray:
@@ -208,7 +145,7 @@ def body_clearance(p_WB: np.ndarray, rpy_WB: np.ndarray, height_map: HeightMap) 
 
 def _body_clearance(p_WB: np.ndarray, R: np.ndarray, height_map: HeightMap) -> np.ndarray:
     pts = p_WB[:, None, :] + _P_B_BOTTOM @ R.transpose(0, 2, 1)  # R p_B per point
-    gap = pts[..., 2] - fast_height_at(height_map, pts[..., :2])
+    gap = pts[..., 2] - height_map.height_at(pts[..., :2])
     return np.minimum(gap.min(-1), BODY_CLEARANCE_CAP)
 
 
@@ -252,7 +189,7 @@ def _edge_distance_windows(height_map: HeightMap, xy: np.ndarray, c: np.ndarray,
     offs = np.arange(-k, k + 1)
     cx = height_map.origin[0] + (c[:, 0:1] + offs) * res  # (n, m) cell-centre x
     cy = height_map.origin[1] + (c[:, 1:2] + offs) * res  # (n, m) cell-centre y
-    H = fast_height_at(height_map, np.stack(np.broadcast_arrays(cx[:, None, :], cy[:, :, None]),
+    H = height_map.height_at(np.stack(np.broadcast_arrays(cx[:, None, :], cy[:, :, None]),
                                             -1))
     ox = cx - xy[:, 0:1]
     oy = cy - xy[:, 1:2]
@@ -276,7 +213,7 @@ def _edge_segments(height_map: HeightMap, ix: np.ndarray, iy: np.ndarray, thresh
     res = height_map.resolution
     x = height_map.origin[0] + ix * res
     y = height_map.origin[1] + iy * res
-    H = fast_height_at(height_map, np.stack(np.meshgrid(x, y), -1))  # (len(iy), len(ix))
+    H = height_map.height_at(np.stack(np.meshgrid(x, y), -1))  # (len(iy), len(ix))
     r, j = np.nonzero(np.abs(H[:, 1:] - H[:, :-1]) > threshold)
     vertical = np.stack([x[j] + 0.5 * res, y[r]], -1)
     r, j = np.nonzero(np.abs(H[1:, :] - H[:-1, :]) > threshold)
@@ -329,8 +266,8 @@ def foothold_features(p_WF: np.ndarray, p_nominal: np.ndarray, height_map: Heigh
     if key not in _PLANE_CACHE:
         _PLANE_CACHE[key] = _plane_fit_matrix(*key)
     if patches is None:
-        med = fast_patch(height_map, p[:, :2], cfg.medium_size, cfg.samples).reshape(n, -1)
-        large = fast_patch(height_map, p[:, :2], cfg.large_size, cfg.samples).reshape(n, -1)
+        med = height_map.patch(p[:, :2], cfg.medium_size, cfg.samples).reshape(n, -1)
+        large = height_map.patch(p[:, :2], cfg.large_size, cfg.samples).reshape(n, -1)
         med = med - p[:, 2:3]
         large = large - p[:, 2:3]
     else:

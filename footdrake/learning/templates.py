@@ -27,8 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from footdrake.learning.features import fast_height_at, patch_offsets
-from footdrake.terrain.heightmap import HeightMap
+from footdrake.terrain.heightmap import HeightMap, patch_offsets
 
 SCALES: tuple[str, ...] = ("medium", "large")
 
@@ -67,7 +66,7 @@ def extract_patches(height_map: HeightMap, p_WF: np.ndarray, cfg: TemplateConfig
         return {}
     # All scales in one look-up: (n, scales, samples, samples).
     offs = np.stack([patch_offsets(cfg.sizes[s], cfg.samples) for s in scales])
-    H = fast_height_at(height_map, p[:, None, None, None, :2] + offs)
+    H = height_map.height_at(p[:, None, None, None, :2] + offs)
     H = H.reshape(len(p), len(scales), -1) - p[:, 2:3, None]
     return {s: H[:, i] for i, s in enumerate(scales)}
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footdrake.gait.crawl import CrawlConfig, stance_triangle, support_margin
-from footdrake.learning.features import fast_max_along_segments, step_edge_distance
+from footdrake.learning.features import step_edge_distance
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.robot.kinematics import rpy_to_matrix
 from footdrake.robot.model import (
@@ -105,7 +105,7 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
     # terrain under the path and both ends; tests check the two agree), with the fast
     # look-up.  An obstacle when it stands above the lower end of the path (terrain in the
     # way, or a riser between the two ends).
-    top = np.maximum(fast_max_along_segments(height_map, np.broadcast_to(a[:2], (n, 2)),
+    top = np.maximum(height_map.max_along_segments(np.broadcast_to(a[:2], (n, 2)),
                                              p[:, :2], w.swing_half_width),
                      np.maximum(a[2], p[:, 2]))
     apex_z = top + crawl.step_clearance

@@ -12,6 +12,18 @@ import numpy as np
 
 from footdrake.terrain.terrain import Terrain
 
+_OFFSETS: dict[tuple[float, int], np.ndarray] = {}
+
+
+def patch_offsets(size: float, n: int) -> np.ndarray:
+    """(n, n, 2) xy offsets of an n x n patch of side ``size`` (rows along y), cached."""
+    key = (float(size), int(n))
+    if key not in _OFFSETS:
+        offs = (np.arange(n) - (n - 1) / 2) * (size / max(n - 1, 1))
+        OX, OY = np.meshgrid(offs, offs)
+        _OFFSETS[key] = np.stack([OX, OY], axis=-1)
+    return _OFFSETS[key]
+
 
 @dataclass(frozen=True, eq=False)
 class HeightMap:
@@ -47,24 +59,29 @@ class HeightMap:
         h.setflags(write=False)
         return HeightMap(origin=np.array(lo, float), resolution=float(resolution), heights=h)
 
+    def __post_init__(self):
+        # The nearest-cell look-up is the hot spot of every decision (tens of thousands of
+        # queries).  On a copy of the grid padded with a ring of zeros (the height outside
+        # the grid) it needs no mask and no second clip: about twice as fast.
+        ny, nx = self.heights.shape
+        padded = np.pad(np.asarray(self.heights, float), 1).ravel()
+        padded.setflags(write=False)
+        object.__setattr__(self, "_padded", padded)
+
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Height at points ``xy`` (..., 2), from the nearest cell (keeps step edges sharp)."""
-        xy = np.asarray(xy, dtype=float)
-        ij = np.rint((xy - self.origin) / self.resolution).astype(np.int64)
         ny, nx = self.heights.shape
-        ix, iy = ij[..., 0], ij[..., 1]
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        out = self.heights[np.clip(iy, 0, ny - 1), np.clip(ix, 0, nx - 1)]
-        return np.where(inside, out, 0.0)
+        f = (np.asarray(xy, float) - self.origin) / self.resolution
+        ix = np.clip(np.rint(f[..., 0]), -1, nx).astype(np.intp) + 1
+        iy = np.clip(np.rint(f[..., 1]), -1, ny).astype(np.intp) + 1
+        return self._padded[iy * (nx + 2) + ix]
 
     def patch(self, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
         """Heights on an n x n grid of side ``size`` centred at each of ``center_xy`` (..., 2).
 
         Returns (..., n, n), rows along y, columns along x.
         """
-        offs = (np.arange(n) - (n - 1) / 2) * (size / max(n - 1, 1))
-        OX, OY = np.meshgrid(offs, offs)
-        pts = np.asarray(center_xy, float)[..., None, None, :] + np.stack([OX, OY], axis=-1)
+        pts = np.asarray(center_xy, float)[..., None, None, :] + patch_offsets(size, n)
         return self.height_at(pts)
 
     def support_height(self, xy: np.ndarray, radius: float) -> np.ndarray:
@@ -81,7 +98,8 @@ class HeightMap:
 
     def max_along_segments(self, a_xy: np.ndarray, b_xy: np.ndarray, half_width: float,
                            samples: int = 16) -> np.ndarray:
-        """Highest height within ``half_width`` of each segment a -> b (a, b: (..., 2))."""
+        """Highest height within ``half_width`` of each segment a -> b (a, b: (..., 2)):
+        the path itself and its two offsets sideways, ``samples`` points each."""
         a = np.asarray(a_xy, float)
         b = np.asarray(b_xy, float)
         s = np.linspace(0.0, 1.0, samples)
@@ -89,10 +107,9 @@ class HeightMap:
         d = b - a
         n = np.linalg.norm(d, axis=-1, keepdims=True)
         perp = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.maximum(n, 1e-9)
-        best = self.height_at(pts).max(axis=-1)
-        for w in (-half_width, half_width):
-            best = np.maximum(best, self.height_at(pts + w * perp[..., None, :]).max(axis=-1))
-        return best
+        off = perp[..., None, :] * half_width
+        allpts = np.stack([pts, pts - off, pts + off], -3)  # (..., 3, samples, 2)
+        return self.height_at(allpts).max(axis=(-2, -1))
 
 
 @dataclass

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from footdrake.errors import InputError
-from footdrake.io import atomic_write_text, check_format, load_json
+from footdrake.io import atomic_write_text, check_format, describe_json_value, load_json
 from footdrake.terrain.terrain import Box, Terrain
 
 FORMAT = "footdrake-terrain/1"
@@ -64,18 +64,7 @@ def _vector(source: str, field: str, v: Any, n: int, *, positive: bool = False) 
     return tuple(out)
 
 
-def _describe(v: Any) -> str:
-    if isinstance(v, bool):
-        return f"boolean {str(v).lower()}"
-    if v is None:
-        return "null"
-    if isinstance(v, list):
-        return f"a list of length {len(v)}"
-    if isinstance(v, dict):
-        return "an object"
-    if isinstance(v, str):
-        return f"string {v!r}"
-    return repr(v)
+_describe = describe_json_value
 
 
 def _check_keys(source: str, prefix: str, obj: dict, allowed: tuple[str, ...]) -> None:
