@@ -96,6 +96,8 @@ class WalkOutcome:
     ik_solve_times_s: list
     ik_failures: int
     collisions_by_channel: dict
+    stuck_replacements: int = 0
+    """Falls that were a stuck robot (no reachable foothold), not a tip-over."""
 
 
 def run_walk(config: WalkConfig) -> dict:
@@ -132,6 +134,7 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
                    leave=False)
     start_progress = float(terrain.progress(xy))
     reached = False
+    stuck_replacements = 0
     wall0 = time.perf_counter()
     simulator.Initialize()
     t = 0.0
@@ -146,6 +149,7 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
         metrics = walk.monitor.metrics_output.Eval(walk.monitor.GetMyContextFromRoot(context))
         stuck = walk.planner.get_planner_state(walk.planner.GetMyContextFromRoot(context)).stuck
         if metrics[2] > 0.5 or stuck:
+            stuck_replacements += int(stuck and metrics[2] <= 0.5)
             replace_after_fall(walk, simulator, goal, stuck=stuck and metrics[2] <= 0.5)
     wall = time.perf_counter() - wall0
     if bar is not None:
@@ -177,4 +181,5 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
     }
     return WalkOutcome(record, list(walk.planner.latencies), list(walk.ik.solver.solve_times),
                        walk.ik.failures,
-                       dict(zip(CHANNELS, ms.collisions_by_channel, strict=True)))
+                       dict(zip(CHANNELS, ms.collisions_by_channel, strict=True)),
+                       stuck_replacements)
