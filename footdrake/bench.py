@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footdrake.io import atomic_write_json
+from footdrake.planning.candidates import CandidateConfig
 
 
 @dataclass
@@ -32,11 +33,13 @@ class BenchConfig:
     eval_runs: int = 4
     eval_sim_time: float = 6.0
     ik_samples: int = 200
+    qp_scale_up: bool = True
+    """Also solve eq. 7 at 10x the demonstrations."""
 
     @staticmethod
     def quick() -> BenchConfig:
         return BenchConfig(walk_time=2.0, repeats=1, candidate_grids=(5, 10), eval_runs=2,
-                           eval_sim_time=1.0, ik_samples=20)
+                           eval_sim_time=1.0, ik_samples=20, qp_scale_up=False)
 
 
 def _stats(values) -> dict:
@@ -95,7 +98,7 @@ def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
     from footdrake.gait.crawl import CRAWL_ORDER, standing_feet_xy
     from footdrake.learning.model import default_model_path, load_model
     from footdrake.learning.policies import ValueFunctionPolicy
-    from footdrake.planning.candidates import CandidateConfig, make_candidates
+    from footdrake.planning.candidates import make_candidates
     from footdrake.planning.transition import initial_state
     from footdrake.terrain.builtin import get_builtin, training_terrain_names
 
@@ -147,13 +150,15 @@ def ik_timings(samples: int) -> tuple[dict, dict]:
     return _stats(np.array(solver.solve_times) * 1e3), _stats(np.array(cf) * 1e6)
 
 
-def training_timings(demos_path, repeats: int) -> tuple[dict, dict, dict, dict]:
+def training_timings(demos_path, repeats: int,
+                     scale_up: bool = True) -> tuple[dict, dict, dict | None, dict]:
     """Training wall time, the eq. 7 QP (proposed) solve time and size at the default size
     and at 10x the demonstrations (the set repeated ten times, each copy with its own
-    sub-optimal draw)."""
+    sub-optimal draw; the QP alone, on the templates the default training kept: a 10x
+    template library would not fit the eq. 6 step in memory)."""
     from footdrake.experts.dataset import DemoSet
     from footdrake.experts.io import load_demos
-    from footdrake.learning.model import default_demos_path, train
+    from footdrake.learning.model import default_demos_path, fit_eq7, train
 
     demos = load_demos(demos_path or default_demos_path())
     train_s, qp1, qp10, size = [], [], [], {}
@@ -163,10 +168,13 @@ def training_timings(demos_path, repeats: int) -> tuple[dict, dict, dict, dict]:
         train_s.append(time.perf_counter() - t0)
         qp1.append(m.info["qp"]["proposed"]["solve_time_s"] * 1e3)
         size["default"] = {k: m.info["qp"]["proposed"][k] for k in ("variables", "constraints")}
+    if not scale_up:
+        return _stats(train_s), _stats(qp1), None, size
     big = DemoSet(demos.demonstrations * 10, demos.crawl, demos.candidates, demos.perception)
-    m = train(big)
-    qp10.append(m.info["qp"]["proposed"]["solve_time_s"] * 1e3)
-    size["10x"] = {k: m.info["qp"]["proposed"][k] for k in ("variables", "constraints")}
+    for _ in range(max(repeats, 1)):
+        est = fit_eq7(big, m.templates)
+        qp10.append(est.solve_time_s_ * 1e3)
+    size["10x"] = {"variables": est.n_variables_, "constraints": est.n_constraints_}
     return _stats(train_s), _stats(qp1), _stats(qp10), size
 
 
@@ -184,8 +192,7 @@ def eval_throughput(runs: int, sim_time: float, jobs: int) -> float:
 def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = None,
               log=print) -> dict:
     """Measures everything; returns DESIGN.md's bench keys plus ``details``."""
-    plant, closed, lat, iks, replay_ratio = [], [], [], [], []
-    n_candidates = None
+    plant, closed, lat, iks = [], [], [], []
     for k in range(cfg.repeats):
         plant.append(plant_only_rtf(cfg.terrain, cfg.walk_time))
         out = closed_loop(cfg.terrain, "proposed", cfg.walk_time, model)
@@ -194,11 +201,10 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
         iks += out.ik_solve_times_s
         log(f"  repeat {k + 1}/{cfg.repeats}: bare plant {plant[-1]:.1f}x, "
             f"closed loop {closed[-1]:.1f}x real time")
-    from footdrake.planning.candidates import CandidateConfig
     n_candidates = CandidateConfig().count
     by_n = decision_latency_by_candidates(model, cfg.candidate_grids, cfg.repeats)
     ik_ms, cf_us = ik_timings(cfg.ik_samples)
-    train_s, qp1, qp10, qp_size = training_timings(demos, cfg.repeats)
+    train_s, qp1, qp10, qp_size = training_timings(demos, cfg.repeats, cfg.qp_scale_up)
     jobs1 = [eval_throughput(cfg.eval_runs, cfg.eval_sim_time, 1) for _ in range(1)]
     jobs2 = [eval_throughput(cfg.eval_runs, cfg.eval_sim_time, 2) for _ in range(1)]
     details = {
@@ -219,7 +225,6 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
         "eval_runs_per_min": _stats(jobs1),
         "eval_runs_per_min_jobs2": _stats(jobs2),
     }
-    del replay_ratio
     return {
         "realtime_factor": details["realtime_factor"]["median"],
         "plant_only_realtime_factor": details["plant_only_realtime_factor"]["median"],
@@ -254,9 +259,11 @@ def format_table(result: dict) -> str:
               row("closed-form leg IK (reference)", d["closed_form_ik_us"], "us"),
               row(f"eq. 7 QP, {d['qp_size']['default']['variables']} vars x "
                   f"{d['qp_size']['default']['constraints']} constraints", d["qp_solve_ms"], "ms"),
-              row(f"eq. 7 QP, 10x demonstrations ({d['qp_size']['10x']['constraints']} "
-                  "constraints)", d["qp_solve_ms_10x"], "ms"),
-              row("training (demonstrations -> model)", d["train_s"], "s"),
+              ]
+    if d["qp_solve_ms_10x"] is not None:
+        lines.append(row(f"eq. 7 QP, 10x demonstrations ({d['qp_size']['10x']['constraints']} "
+                         "constraints)", d["qp_solve_ms_10x"], "ms"))
+    lines += [row("training (demonstrations -> model)", d["train_s"], "s"),
               row("evaluation throughput, --jobs 1", d["eval_runs_per_min"], "runs/min"),
               row("evaluation throughput, --jobs 2", d["eval_runs_per_min_jobs2"], "runs/min")]
     return "\n".join(lines)

@@ -552,6 +552,18 @@ def train(demoset: DemoSet, config: TrainConfig | None = None,
                  perception=demoset.perception, info=_jsonable(info))
 
 
+def fit_eq7(demoset: DemoSet, templates: TemplateLibrary | None,
+            config: TrainConfig | None = None,
+            source: str = "demonstrations") -> Eq7ValueFunction:
+    """Eq. 7 alone on ``demoset`` with given templates (None: linear features only, the
+    lee2006 variant), the sub-optimal instances drawn as train() draws them."""
+    cfg = config or TrainConfig()
+    ctx = _contexts(demoset, cfg, source)
+    rng = np.random.default_rng(cfg.seed)
+    subs = [select_suboptimal(c.reachable, c.chosen, cfg.n_suboptimal, rng) for c in ctx]
+    return _fit_eq7(ctx, subs, templates, cfg)
+
+
 def _fit_eq7(ctx: list[_DemoContext], subs: list[np.ndarray], templates: TemplateLibrary | None,
              cfg: TrainConfig) -> Eq7ValueFunction:
     """Assembles the eq. 7 data for one feature set and solves the QP."""

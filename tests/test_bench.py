@@ -1,0 +1,29 @@
+"""``footdrake bench --quick`` runs and writes every DESIGN.md key with a positive value.
+
+No timing assertions: these machines are shared and noisy.
+"""
+
+import json
+
+BENCH_KEYS = {"realtime_factor", "plant_only_realtime_factor", "decision_latency_ms",
+              "n_candidates", "ik_solve_ms", "qp_solve_ms", "train_s", "eval_runs_per_min",
+              "eval_runs_per_min_jobs2"}
+
+
+def test_bench_quick_writes_every_key(run_cli, tmp_path):
+    out = tmp_path / "bench.json"
+    p = run_cli("bench", "--quick", "--json", out)
+    assert p.returncode == 0, p.stderr[-2000:]
+    result = json.loads(out.read_text())
+    missing = BENCH_KEYS - set(result)
+    assert not missing, f"bench --json lacks {missing}"
+    for k in BENCH_KEYS:
+        assert result[k] > 0, f"{k} should be positive, got {result[k]}"
+    assert result["n_candidates"] >= 100
+    assert "closed-loop real-time factor" in p.stdout, "the readable table is printed"
+    assert set(result["details"]["decision_latency_ms_by_candidates"]) == {"25", "100"}
+
+
+def test_bench_rejects_an_output_in_a_missing_folder(run_cli, tmp_path):
+    p = run_cli("bench", "--quick", "--json", tmp_path / "no" / "b.json")
+    assert p.returncode == 2 and p.stderr.startswith("footdrake: error: --json")
