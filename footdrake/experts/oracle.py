@@ -43,6 +43,7 @@ from scipy import ndimage
 from footdrake.gait.crawl import (
     CRAWL_ORDER,
     CrawlConfig,
+    body_height_and_tilt,
     body_pose_for_step,
     next_swing_leg,
     nominal_foothold_xy,
@@ -387,10 +388,10 @@ class OraclePolicy:
         # During the swing: lift-off point and new foothold from the swing's own body pose
         # (which sinks or rises with the foothold: planning.candidates.swing_body_pose).
         legs = np.broadcast_to(leg[:, None], (B, n))
-        p_sw, rpy_sw = body_pose_for_step(feet, legs, yaw, self.crawl)  # swing_body_pose
-        up = p_sw[..., 2] > nodes.p_WB[:, None, 2]
-        p_sw[..., :2] = nodes.p_WB[:, None, :2]
-        p_sw = np.where(up[..., None], nodes.p_WB[:, None, :], p_sw)
+        z_sw, rpy_sw = body_height_and_tilt(feet, yaw, self.crawl)  # as swing_body_pose
+        up = z_sw > nodes.p_WB[:, None, 2]
+        p_sw = np.repeat(nodes.p_WB[:, None, :], n, axis=1)
+        p_sw[..., 2] = np.where(up, p_sw[..., 2], z_sw)
         rpy_sw = np.where(up[..., None], nodes.rpy_WB[:, None, :], rpy_sw)
         R_sw = rpy_to_matrix(rpy_sw)
         p_B_touch = _body_frame(p_new[..., None, :], p_sw, R_sw)[..., 0, :]

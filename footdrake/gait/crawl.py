@@ -136,29 +136,41 @@ def body_xy_in_support(p_WF: np.ndarray, swing_leg, margin: float) -> np.ndarray
     return closest_point_in_triangle(np.asarray(p_WF, float)[..., :2].mean(-2), shrunk)
 
 
-def body_pose_for_step(p_WF: np.ndarray, swing_leg, yaw, cfg: CrawlConfig):
-    """Where the gait puts the body while ``swing_leg`` swings (vectorised).
+def body_height_and_tilt(p_WF: np.ndarray, yaw, cfg: CrawlConfig):
+    """The body's height and attitude over footholds p_WF (..., 4, 3): ``body_height``
+    above the mean foothold height, pitch and roll following the front-hind and left-right
+    height differences of the feet (bounded by ``max_body_tilt``), yaw the heading.
 
-    The body's xy comes from body_xy_in_support (centroid of the feet, kept
-    ``stability_margin`` inside the support triangle), its height is ``body_height`` above
-    the mean foothold height, its pitch and roll follow the front-hind and left-right height
-    differences of the feet (bounded by ``max_body_tilt``), its yaw is the walking heading.
-
-    Returns (p_WB (..., 3), rpy_WB (..., 3)).
+    Returns (z (...,), rpy_WB (..., 3)).
     """
     p_WF = np.asarray(p_WF, float)
-    xy = body_xy_in_support(p_WF, swing_leg, cfg.stability_margin)
-    z = p_WF[..., 2].mean(axis=-1) + cfg.body_height
-    front = p_WF[..., :2, 2].mean(-1)
-    hind = p_WF[..., 2:, 2].mean(-1)
-    left = p_WF[..., [0, 2], 2].mean(-1)
-    right = p_WF[..., [1, 3], 2].mean(-1)
+    h = p_WF[..., 2]
+    z = h.mean(axis=-1) + cfg.body_height
+    front = 0.5 * (h[..., 0] + h[..., 1])
+    hind = 0.5 * (h[..., 2] + h[..., 3])
+    left = 0.5 * (h[..., 0] + h[..., 2])
+    right = 0.5 * (h[..., 1] + h[..., 3])
     length = 2 * p_BH[0, 0]
     width = 2 * cfg.stance_width
     pitch = np.clip(-np.arctan2(front - hind, length), -cfg.max_body_tilt, cfg.max_body_tilt)
     roll = np.clip(np.arctan2(left - right, width), -cfg.max_body_tilt, cfg.max_body_tilt)
     yaw = np.broadcast_to(np.asarray(yaw, float), z.shape)
-    return np.concatenate([xy, z[..., None]], -1), np.stack([roll, pitch, yaw], -1)
+    return z, np.stack([roll, pitch, yaw], -1)
+
+
+def body_pose_for_step(p_WF: np.ndarray, swing_leg, yaw, cfg: CrawlConfig):
+    """Where the gait puts the body while ``swing_leg`` swings (vectorised).
+
+    The body's xy comes from body_xy_in_support (centroid of the feet, kept
+    ``stability_margin`` inside the support triangle), its height and attitude from
+    body_height_and_tilt.
+
+    Returns (p_WB (..., 3), rpy_WB (..., 3)).
+    """
+    p_WF = np.asarray(p_WF, float)
+    xy = body_xy_in_support(p_WF, swing_leg, cfg.stability_margin)
+    z, rpy = body_height_and_tilt(p_WF, yaw, cfg)
+    return np.concatenate([xy, z[..., None]], -1), rpy
 
 
 def nominal_foothold_xy(p_WF: np.ndarray, yaw, leg, cfg: CrawlConfig) -> np.ndarray:

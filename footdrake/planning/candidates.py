@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.gait.crawl import CrawlConfig, body_pose_for_step, nominal_foothold_xy
+from footdrake.gait.crawl import CrawlConfig, body_height_and_tilt, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
 from footdrake.robot.kinematics import feet_reachable
@@ -95,11 +95,11 @@ def swing_body_pose(state: RobotState, p_WF_new: np.ndarray, crawl: CrawlConfig)
     """
     feet = np.repeat(state.p_WF[None], len(p_WF_new), axis=0)
     feet[:, state.swing_leg] = p_WF_new
-    p, rpy = body_pose_for_step(feet, state.swing_leg, state.rpy_WB[2], crawl)
-    up = p[:, 2] > state.p_WB[2]
-    p[:, :2] = state.p_WB[:2]
-    p[up] = state.p_WB
-    rpy[up] = state.rpy_WB
+    z, rpy = body_height_and_tilt(feet, state.rpy_WB[2], crawl)
+    p = np.repeat(state.p_WB[None], len(p_WF_new), axis=0)
+    down = z <= state.p_WB[2]
+    p[down, 2] = z[down]
+    rpy[~down] = state.rpy_WB
     return p, rpy
 
 
