@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-from footdrake.learning.model import TrainConfig, save_model, train
+from footdrake.learning import model as learning_model
 
 
 def run_train_command(args) -> int:
@@ -17,8 +17,8 @@ def run_train_command(args) -> int:
     t0 = time.perf_counter()
     demos = load_demos(args.demos)
     t_load = time.perf_counter() - t0
-    model = train(demos, TrainConfig(), source=str(args.demos))
-    save_model(model, args.out)
+    model = learning_model.train(demos, learning_model.TrainConfig(), source=str(args.demos))
+    learning_model.save_model(model, args.out)
     total = time.perf_counter() - t0
     for line in summary_lines(model, t_load, total):
         print(line)
