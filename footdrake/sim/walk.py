@@ -131,7 +131,8 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
     if config.progress:
         from tqdm import tqdm
         bar = tqdm(total=round(max_t, 1), unit="sim s", desc=f"{terrain.name}/{config.policy}",
-                   leave=False)
+                   leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
+                   "{n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     start_progress = float(terrain.progress(xy))
     reached = False
     stuck_replacements = 0
@@ -142,7 +143,8 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
         t = min(t + sim.check_period, max_t)
         simulator.AdvanceTo(t)
         if bar is not None:
-            bar.update(round(t - bar.n, 1))
+            bar.n = t
+            bar.refresh()
         if terrain.crossed_goal_line(body_xy(walk, context)):
             reached = True
             break
