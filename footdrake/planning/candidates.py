@@ -9,7 +9,7 @@ import numpy as np
 from footdrake.gait.crawl import CrawlConfig, body_height_and_tilt, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
-from footdrake.robot.kinematics import feet_reachable
+from footdrake.robot.kinematics import feet_reachable, foot_reachable
 from footdrake.robot.model import FOOT_RADIUS
 from footdrake.terrain.heightmap import HeightMap
 
@@ -119,11 +119,8 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     # from the next body pose).
     # The swing body pose must reach both the foot's lift-off point and the new foothold.
     p_sw, rpy_sw = swing_body_pose(state, p, crawl)
-    ends = np.broadcast_to(np.stack([state.p_WF[leg], np.zeros(3)]), (len(p), 2, 3)).copy()
-    ends[:, 1] = p
-    reach = [feet_reachable(np.broadcast_to(ends[:, j, None, :], (len(p), 4, 3)), p_sw,
-                            rpy_sw)[:, leg] for j in range(2)]
-    during = reach[0] & reach[1]
+    during = (foot_reachable(np.broadcast_to(state.p_WF[leg], p.shape), leg, p_sw, rpy_sw)
+              & foot_reachable(p, leg, p_sw, rpy_sw))
     after = feet_reachable(nxt.p_WF, nxt.p_WB, nxt.rpy_WB).all(axis=-1)
     return Candidates(p_WF=p, reachable=during & after,
                       nominal_index=config.nominal_index, next_states=nxt,

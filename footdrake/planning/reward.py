@@ -25,16 +25,7 @@ import numpy as np
 from footdrake.gait.crawl import CrawlConfig, stance_triangle, support_margin
 from footdrake.learning.features import step_edge_distance
 from footdrake.planning.state import RobotState, StateBatch
-from footdrake.robot.kinematics import rpy_to_matrix
-from footdrake.robot.model import (
-    FOOT_RADIUS,
-    JOINT_LIMITS,
-    KNEE_SIGN,
-    SHANK_LENGTH,
-    THIGH_LENGTH,
-    leg_inverse_kinematics,
-    p_BH,
-)
+from footdrake.robot.kinematics import foot_reachable
 from footdrake.terrain.heightmap import HeightMap
 
 REWARD_TERMS: tuple[str, ...] = ("progress", "swing_collision", "edge_collision", "fall_risk",
@@ -132,18 +123,9 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
 def leg_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndarray,
                   limits_margin: float = 0.0, reach_margin: float = 0.0) -> np.ndarray:
     """Whether ``leg``'s foot can be at contact points ``p_WF`` (..., 3) from one body pose:
-    robot.kinematics.feet_reachable for a single leg (same tests: closed-form IK within
-    Table 1's limits, not beyond full extension nor folded closer than 4 cm), evaluated for
-    that leg only.  The default margins are zero: physical capability, not planning slack."""
-    p = np.asarray(p_WF, float)
-    R = rpy_to_matrix(np.asarray(rpy_WB, float))
-    p_BF = (p + np.array([0.0, 0.0, FOOT_RADIUS]) - np.asarray(p_WB, float)) @ R  # R^T d
-    p_HF = p_BF - p_BH[leg]
-    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN[leg])
-    lim = JOINT_LIMITS[leg]
-    ok = ok & np.all((q >= lim[:, 0] + limits_margin) & (q <= lim[:, 1] - limits_margin), -1)
-    dist = np.linalg.norm(p_HF, axis=-1)
-    return ok & (dist <= THIGH_LENGTH + SHANK_LENGTH - reach_margin) & (dist >= 0.04)
+    robot.kinematics.foot_reachable with zero margins (physical capability, not planning
+    slack)."""
+    return foot_reachable(p_WF, leg, p_WB, rpy_WB, limits_margin, reach_margin)
 
 
 def reward(state: RobotState, candidates_p_WF: np.ndarray, next_states: StateBatch,

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from footdrake.robot.model import FOOT_RADIUS, legs_inverse_kinematics
+from footdrake.robot.model import (
+    FOOT_RADIUS,
+    JOINT_LIMITS,
+    KNEE_SIGN,
+    SHANK_LENGTH,
+    THIGH_LENGTH,
+    leg_inverse_kinematics,
+    p_BH,
+)
 
 
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
@@ -26,19 +34,36 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
 
 
 def feet_in_body(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.ndarray:
-    """Foot-sphere centres in the body frame for footholds p_WF (..., k, 3) on the surface."""
+    """Foot-sphere centres in the body frame for footholds p_WF (..., k, 3) on the surface;
+    p_WB (..., 3) and rpy_WB (..., 3) broadcast against p_WF's leading dimensions."""
     R = rpy_to_matrix(rpy_WB)  # (..., 3, 3)
     d = np.asarray(p_WF, float) + np.array([0.0, 0.0, FOOT_RADIUS]) - np.asarray(p_WB)[..., None, :]
-    return np.einsum("...ji,...kj->...ki", R, d)
+    return d @ R  # rows d^T R = (R^T d)^T, matmul (several times faster than einsum)
+
+
+def _reach_ok(p_HF: np.ndarray, q: np.ndarray, ok: np.ndarray, limits: np.ndarray,
+              limits_margin: float, reach_margin: float) -> np.ndarray:
+    """IK succeeded, joints inside Table 1's limits by a margin, the leg neither beyond full
+    extension (less a margin) nor folded closer than 4 cm to its hip."""
+    ok = ok & np.all((q >= limits[..., 0] + limits_margin) & (q <= limits[..., 1] - limits_margin),
+                     axis=-1)
+    dist = np.linalg.norm(p_HF, axis=-1)
+    return ok & (dist <= THIGH_LENGTH + SHANK_LENGTH - reach_margin) & (dist >= 0.04)
 
 
 def feet_reachable(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray,
                    limits_margin: float = 0.05, reach_margin: float = 0.005) -> np.ndarray:
     """(..., 4) whether each foothold is reachable from the body pose, with margins on the
     joint limits [rad] and on full leg extension [m]."""
-    from footdrake.robot.model import SHANK_LENGTH, THIGH_LENGTH, p_BH
+    p_HF = feet_in_body(p_WF, p_WB, rpy_WB) - p_BH
+    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN)
+    return _reach_ok(p_HF, q, ok, JOINT_LIMITS, limits_margin, reach_margin)
 
-    p_BF = feet_in_body(p_WF, p_WB, rpy_WB)
-    _, ok = legs_inverse_kinematics(p_BF, limits_margin)
-    dist = np.linalg.norm(p_BF - p_BH, axis=-1)
-    return ok & (dist <= THIGH_LENGTH + SHANK_LENGTH - reach_margin) & (dist >= 0.04)
+
+def foot_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndarray,
+                   limits_margin: float = 0.05, reach_margin: float = 0.005) -> np.ndarray:
+    """feet_reachable for one ``leg``'s foot at contact points p_WF (..., 3): the same tests,
+    evaluated for that leg only; p_WB and rpy_WB (..., 3) broadcast against p_WF."""
+    p_HF = feet_in_body(np.asarray(p_WF, float)[..., None, :], p_WB, rpy_WB)[..., 0, :] - p_BH[leg]
+    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN[leg])
+    return _reach_ok(p_HF, q, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
