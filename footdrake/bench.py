@@ -30,8 +30,10 @@ class BenchConfig:
     repeats: int = 3
     candidate_grids: tuple[int, ...] = (5, 7, 10, 15)
     """Square candidate grids for the latency-vs-candidates curve (25 ... 225)."""
-    eval_runs: int = 4
-    eval_sim_time: float = 6.0
+    eval_runs: int = 8
+    """Runs per throughput measurement; enough that starting the worker pool (each worker
+    imports Drake) does not dominate the --jobs 2 figure."""
+    eval_sim_time: float = 8.0
     ik_samples: int = 200
     qp_scale_up: bool = True
     """Also solve eq. 7 at 10x the demonstrations."""
