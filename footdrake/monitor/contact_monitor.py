@@ -7,11 +7,15 @@ from dataclasses import replace
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RollPitchYaw
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from footdrake.monitor.events import CHANNELS, MonitorConfig, MonitorState, update_monitor
+from footdrake.monitor.events import (
+    CHANNELS,
+    MonitorConfig,
+    MonitorState,
+    update_monitor_vector,
+)
 from footdrake.robot.model import BODY_NAME, LEGS
 
 
@@ -59,6 +63,7 @@ class ContactMonitor(LeafSystem):
                  config: MonitorConfig | None = None):
         super().__init__()
         self._cfg = config or MonitorConfig()
+        self._max_tilt = math.radians(self._cfg.max_tilt_deg)
         # Keyed by the ids' integer values: hashing a GeometryId object costs more.
         self._channel = {gid.get_value(): ch for gid, ch in
                          robot_geometry_channels(plant, scene_graph, model).items()}
@@ -96,12 +101,16 @@ class ContactMonitor(LeafSystem):
 
     def UpdateMonitor(self, context, discrete_state):
         forces = self.channel_forces(self.contact_results_input.Eval(context))
-        X_WB = self.body_poses_input.Eval(context)[self._body_index]
-        rpy = RollPitchYaw(X_WB.rotation()).vector()
-        new = update_monitor(self.get_monitor_state(context), context.get_time(), forces,
-                             self.contact_allowed_input.Eval(context) > 0.5,
-                             rpy[0], rpy[1], self._cfg)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new.to_vector())
+        R = self.body_poses_input.Eval(context)[self._body_index].rotation().matrix()
+        # Roll and pitch from R_WB (Drake's RollPitchYaw convention), without the object.
+        pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+        roll = math.atan2(R[2, 1], R[2, 2])
+        tilted = max(abs(roll), abs(pitch)) > self._max_tilt
+        x = update_monitor_vector(context.get_discrete_state(self._state_index).get_value(),
+                                  context.get_time(), forces,
+                                  self.contact_allowed_input.Eval(context) > 0.5, tilted,
+                                  self._cfg)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
 
     def CalcMetrics(self, context, output):
         s = self.get_monitor_state(context)

@@ -11,6 +11,7 @@ gait phase does not allow contact (mid-swing).  A fall-over is body roll or pitc
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -84,29 +85,47 @@ class MonitorState:
 def update_monitor(state: MonitorState, t: float, forces: np.ndarray,
                    contact_allowed: np.ndarray, roll: float, pitch: float,
                    cfg: MonitorConfig) -> MonitorState:
-    """One monitor step.
+    """One monitor step (see update_monitor_vector, which does the work).
 
     Args:
       forces: (13,) total contact force magnitude with terrain per channel [N].
       contact_allowed: (4,) whether each foot may touch terrain now.
     """
-    on = state.on
-    changing = np.where(on, forces < cfg.off_force, forces > cfg.on_force)
-    # fmin keeps the earliest start of a pending change (fmin(nan, t) is t).
-    pending = np.where(changing, np.fmin(state.pending_since, t), np.nan)
-    flip = changing & (t - pending >= cfg.debounce - 1e-9)
-    tilted = max(abs(roll), abs(pitch)) > np.radians(cfg.max_tilt_deg)
-    if not flip.any() and not tilted:  # the common case: nothing changes
-        return replace(state, pending_since=pending)
-    rising = flip & ~on
-    on = on ^ flip
-    pending = np.where(flip, np.nan, pending)
-    forbidden = np.ones(len(CHANNELS), bool)
-    forbidden[FOOT_CHANNELS] = ~np.asarray(contact_allowed, bool)
-    new_events = rising & forbidden
-    by_channel = tuple(int(c) + int(e) for c, e in zip(state.collisions_by_channel, new_events,
-                                                          strict=True))
-    collisions = state.collisions + int(new_events.sum())
-    fall_now = (tilted or bool(on[BODY_CHANNEL])) and not state.fallen
-    return MonitorState(on, pending, collisions, state.falls + int(fall_now),
-                        state.fallen or fall_now, by_channel)
+    tilted = max(abs(roll), abs(pitch)) > math.radians(cfg.max_tilt_deg)
+    x = update_monitor_vector(state.to_vector(), t, forces, contact_allowed, tilted, cfg)
+    return MonitorState.from_vector(np.asarray(x))
+
+
+def update_monitor_vector(x, t: float, forces, contact_allowed, tilted: bool,
+                          cfg: MonitorConfig) -> list:
+    """One monitor step on the packed state (MonitorState.to_vector's layout), as a list.
+
+    Plain Python over the 13 channels: for arrays this small it is several times faster
+    than numpy, and the ContactMonitor runs it at 100 Hz inside the simulation loop.
+    """
+    n = len(CHANNELS)
+    x = list(x)
+    collisions, falls, fallen = x[2 * n], x[2 * n + 1], x[2 * n + 2] > 0.5
+    on_level, off_level, debounce = cfg.on_force, cfg.off_force, cfg.debounce - 1e-9
+    for ch in range(n):
+        is_on = x[ch] > 0.5
+        f = forces[ch]
+        if not (f < off_level if is_on else f > on_level):
+            x[n + ch] = math.nan  # no change pending
+            continue
+        since = x[n + ch]
+        if since != since:  # nan: a change starts now
+            since = x[n + ch] = t
+        if t - since < debounce:
+            continue
+        # The change has lasted the debounce time: flip the channel.
+        x[ch] = 0.0 if is_on else 1.0
+        x[n + ch] = math.nan
+        if not is_on and (ch < FOOT_CHANNELS[0] or not contact_allowed[ch - FOOT_CHANNELS[0]]):
+            collisions += 1
+            x[2 * n + 3 + ch] += 1
+    if (tilted or x[BODY_CHANNEL] > 0.5) and not fallen:
+        falls += 1
+        fallen = True
+    x[2 * n], x[2 * n + 1], x[2 * n + 2] = collisions, falls, float(fallen)
+    return x
