@@ -18,9 +18,13 @@ TRAVEL_START, TRAVEL_END = 1.0 / 3.0, 2.0 / 3.0
 DESCEND_START = 2.0 / 3.0
 
 
-def min_jerk(s) -> np.ndarray:
-    """Minimum-jerk blend 10 s^3 - 15 s^4 + 6 s^5 of s clipped to [0, 1]."""
-    s = np.clip(s, 0.0, 1.0)
+def min_jerk(s):
+    """Minimum-jerk blend 10 s^3 - 15 s^4 + 6 s^5 of s clipped to [0, 1] (scalar or array;
+    scalars stay plain floats: the gait evaluates this at every IK knot)."""
+    if isinstance(s, float | int):
+        s = min(max(float(s), 0.0), 1.0)
+    else:
+        s = np.clip(s, 0.0, 1.0)
     return s * s * s * (10 - 15 * s + 6 * s * s)
 
 
