@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from footdrake.sim.walk import RECORD_KEYS, WalkConfig, run_walk, simulate_walk
+from footdrake.sim.record import RECORD_KEYS
+from footdrake.sim.walk import WalkConfig, run_walk, simulate_walk
 
 
 def test_robot_stands_three_seconds_without_sagging():

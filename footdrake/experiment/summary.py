@@ -14,25 +14,7 @@ import os
 from collections.abc import Iterable, Sequence
 
 from footdrake.io import atomic_write_bytes, atomic_write_text
-
-# The keys of one run record, in DESIGN.md's order (walk --json; one record per run of
-# evaluate).  runs.csv has exactly these columns in this order.
-RECORD_KEYS = (
-    "terrain",
-    "policy",
-    "seed",
-    "reached_goal",
-    "success",
-    "falls",
-    "collisions",
-    "footholds",
-    "failed_actions",
-    "distance_m",
-    "sim_time_s",
-    "wall_time_s",
-    "realtime_factor",
-    "mean_speed_m_s",
-)
+from footdrake.sim.record import RECORD_KEYS
 
 # The keys of one summary row (DESIGN.md, evaluate --out, summary.json).
 ROW_KEYS = (

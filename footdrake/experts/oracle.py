@@ -59,15 +59,12 @@ from footdrake.planning.candidates import (
 )
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import initial_state, transition
-from footdrake.robot.kinematics import rpy_to_matrix
+from footdrake.robot.kinematics import leg_ik, legs_ik, points_in_body, rpy_to_matrix
 from footdrake.robot.model import (
     BODY_SIZE,
     FOOT_RADIUS,
-    JOINT_LIMITS,
-    KNEE_SIGN,
     SHANK_LENGTH,
     THIGH_LENGTH,
-    leg_inverse_kinematics,
     p_BH,
 )
 from footdrake.terrain.heightmap import HeightMap
@@ -224,40 +221,6 @@ class TerrainField:
         return np.where(inside, out, self.max_edge_distance)
 
 
-def _body_frame(p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray) -> np.ndarray:
-    """Foot-sphere centres (contact points p_WF (..., k, 3) lifted by the foot radius) in
-    the body frame; R_WB (..., 3, 3) and p_WB (..., 3) broadcast against p_WF's leading
-    dimensions.  Same as kinematics.feet_in_body, with matmul (10x faster than einsum)."""
-    d = p_WF + np.array([0.0, 0.0, FOOT_RADIUS]) - p_WB[..., None, :]
-    return d @ R_WB
-
-
-def _reach_ok(p_HF: np.ndarray, q: np.ndarray, ik_ok: np.ndarray, limits: np.ndarray,
-              limits_margin: float, reach_margin: float) -> np.ndarray:
-    """feet_reachable's test for IK results: in reach, inside the joint limits by a margin,
-    not fully extended, not folded onto the hip."""
-    dist = np.linalg.norm(p_HF, axis=-1)
-    inside = np.all((q >= limits[..., 0] + limits_margin) & (q <= limits[..., 1] - limits_margin),
-                    axis=-1)
-    return (ik_ok & inside & (dist <= THIGH_LENGTH + SHANK_LENGTH - reach_margin)
-            & (dist >= 0.04))
-
-
-def _legs_ik(p_BF: np.ndarray, limits_margin: float = 0.05, reach_margin: float = 0.005):
-    """IK of all four legs for foot centres p_BF (..., 4, 3): (q (..., 4, 3), reachable)."""
-    p_HF = p_BF - p_BH
-    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN)
-    return q, _reach_ok(p_HF, q, ok, JOINT_LIMITS, limits_margin, reach_margin)
-
-
-def _leg_ik(p_BF: np.ndarray, leg: np.ndarray, limits_margin: float = 0.05,
-            reach_margin: float = 0.005):
-    """IK of one leg per element: foot centres p_BF (..., 3), leg indices (...)."""
-    p_HF = p_BF - p_BH[leg]
-    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN[leg])
-    return q, _reach_ok(p_HF, q, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
-
-
 def _capsule_points(q: np.ndarray, p_BF: np.ndarray, hip: np.ndarray) -> np.ndarray:
     """Sample points (..., 6, 3) of a leg's thigh and shank capsules in the body frame, from
     its joint angles q (..., 3), foot centre p_BF (..., 3) and hip position (..., 3)."""
@@ -288,8 +251,8 @@ def leg_capsule_clearance(field: TerrainField, p_WF: np.ndarray, p_WB: np.ndarra
     surface, body p_WB (..., 3), rpy_WB (..., 3).  Negative: the leg is in the terrain."""
     p_WB = np.asarray(p_WB, float)
     R = rpy_to_matrix(rpy_WB)
-    p_BF = _body_frame(np.asarray(p_WF, float), p_WB, R)
-    q, _ = _legs_ik(p_BF)
+    p_BF = points_in_body(np.asarray(p_WF, float), p_WB, R)
+    q, _ = legs_ik(p_BF)
     pts = _capsule_points(q, p_BF, np.broadcast_to(p_BH, p_BF.shape))
     return _capsule_clearance(field, pts, p_WB[..., None, :], R[..., None, :, :])
 
@@ -394,16 +357,16 @@ class OraclePolicy:
         p_sw[..., 2] = np.where(up, p_sw[..., 2], z_sw)
         rpy_sw = np.where(up[..., None], nodes.rpy_WB[:, None, :], rpy_sw)
         R_sw = rpy_to_matrix(rpy_sw)
-        p_B_touch = _body_frame(p_new[..., None, :], p_sw, R_sw)[..., 0, :]
-        q_touch, during = _leg_ik(p_B_touch, legs)
+        p_B_touch = points_in_body(p_new[..., None, :], p_sw, R_sw)[..., 0, :]
+        q_touch, during = leg_ik(p_B_touch, legs)
         start = nodes.p_WF[np.arange(B), leg]  # (B, 3) the lift-off point
-        p_B_lift = _body_frame(np.broadcast_to(start[:, None, None, :], (B, n, 1, 3)), p_sw,
+        p_B_lift = points_in_body(np.broadcast_to(start[:, None, None, :], (B, n, 1, 3)), p_sw,
                                R_sw)[..., 0, :]
-        during = during & _leg_ik(p_B_lift, legs)[1]
+        during = during & leg_ik(p_B_lift, legs)[1]
         # After it: every foot from the next body pose.
         R_next = rpy_to_matrix(rpy)  # (B, n, 3, 3)
-        p_B_next = _body_frame(feet, p_WB, R_next)
-        q_next, after = _legs_ik(p_B_next)
+        p_B_next = points_in_body(feet, p_WB, R_next)
+        q_next, after = legs_ik(p_B_next)
         M = B * n
         return _Steps(parent=np.repeat(np.arange(B), n), p_new=p_new.reshape(M, 3),
                       nxt=_Nodes(feet.reshape(M, 4, 3), p_WB.reshape(M, 3), rpy.reshape(M, 3),
@@ -486,8 +449,8 @@ class OraclePolicy:
         apex_ok = np.ones(len(idx), dtype=bool)
         for corner in (start, p_new):  # top of the rise, start of the descent
             apex = np.concatenate([corner[:, :2], apex_z[:, None]], -1)[:, None, :]
-            p_B = _body_frame(apex, p_WB0, R0)[:, 0]
-            apex_ok &= _leg_ik(p_B, leg, limits_margin=0.0, reach_margin=0.0)[1]
+            p_B = points_in_body(apex, p_WB0, R0)[:, 0]
+            apex_ok &= leg_ik(p_B, leg, limits_margin=0.0, reach_margin=0.0)[1]
         swing = (cfg.w_lift * (np.maximum(lift - cfg.lift_free, 0) / 0.04) ** 2
                  + cfg.w_bump * np.maximum(bump - 0.005, 0) / 0.02
                  + cfg.w_apex * ~apex_ok)

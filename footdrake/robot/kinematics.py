@@ -33,16 +33,21 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     return R
 
 
-def feet_in_body(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.ndarray:
-    """Foot-sphere centres in the body frame for footholds p_WF (..., k, 3) on the surface;
-    p_WB (..., 3) and rpy_WB (..., 3) broadcast against p_WF's leading dimensions."""
-    R = rpy_to_matrix(rpy_WB)  # (..., 3, 3)
+def points_in_body(p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray) -> np.ndarray:
+    """Foot-sphere centres (contact points p_WF (..., k, 3) lifted by the foot radius) in
+    the body frame; R_WB (..., 3, 3) and p_WB (..., 3) broadcast against p_WF's leading
+    dimensions."""
     d = np.asarray(p_WF, float) + np.array([0.0, 0.0, FOOT_RADIUS]) - np.asarray(p_WB)[..., None, :]
-    return d @ R  # rows d^T R = (R^T d)^T, matmul (several times faster than einsum)
+    return d @ R_WB  # rows d^T R = (R^T d)^T, matmul (several times faster than einsum)
 
 
-def _reach_ok(p_HF: np.ndarray, q: np.ndarray, ok: np.ndarray, limits: np.ndarray,
-              limits_margin: float, reach_margin: float) -> np.ndarray:
+def feet_in_body(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.ndarray:
+    """points_in_body for a body pose given by roll, pitch, yaw (..., 3)."""
+    return points_in_body(p_WF, p_WB, rpy_to_matrix(rpy_WB))
+
+
+def reach_ok(p_HF: np.ndarray, q: np.ndarray, ok: np.ndarray, limits: np.ndarray,
+             limits_margin: float, reach_margin: float) -> np.ndarray:
     """IK succeeded, joints inside Table 1's limits by a margin, the leg neither beyond full
     extension (less a margin) nor folded closer than 4 cm to its hip."""
     ok = ok & np.all((q >= limits[..., 0] + limits_margin) & (q <= limits[..., 1] - limits_margin),
@@ -51,19 +56,32 @@ def _reach_ok(p_HF: np.ndarray, q: np.ndarray, ok: np.ndarray, limits: np.ndarra
     return ok & (dist <= THIGH_LENGTH + SHANK_LENGTH - reach_margin) & (dist >= 0.04)
 
 
+def legs_ik(p_BF: np.ndarray, limits_margin: float = 0.05, reach_margin: float = 0.005):
+    """Closed-form IK of all four legs for foot centres p_BF (..., 4, 3) in the body frame:
+    (q (..., 4, 3), reachable (..., 4)) with reach_ok's margins."""
+    p_HF = p_BF - p_BH
+    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN)
+    return q, reach_ok(p_HF, q, ok, JOINT_LIMITS, limits_margin, reach_margin)
+
+
+def leg_ik(p_BF: np.ndarray, leg, limits_margin: float = 0.05, reach_margin: float = 0.005):
+    """Closed-form IK of one leg per element: foot centres p_BF (..., 3), leg indices
+    (broadcast): (q (..., 3), reachable (...))."""
+    p_HF = p_BF - p_BH[leg]
+    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN[leg])
+    return q, reach_ok(p_HF, q, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
+
+
 def feet_reachable(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray,
                    limits_margin: float = 0.05, reach_margin: float = 0.005) -> np.ndarray:
     """(..., 4) whether each foothold is reachable from the body pose, with margins on the
     joint limits [rad] and on full leg extension [m]."""
-    p_HF = feet_in_body(p_WF, p_WB, rpy_WB) - p_BH
-    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN)
-    return _reach_ok(p_HF, q, ok, JOINT_LIMITS, limits_margin, reach_margin)
+    return legs_ik(feet_in_body(p_WF, p_WB, rpy_WB), limits_margin, reach_margin)[1]
 
 
 def foot_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndarray,
                    limits_margin: float = 0.05, reach_margin: float = 0.005) -> np.ndarray:
     """feet_reachable for one ``leg``'s foot at contact points p_WF (..., 3): the same tests,
     evaluated for that leg only; p_WB and rpy_WB (..., 3) broadcast against p_WF."""
-    p_HF = feet_in_body(np.asarray(p_WF, float)[..., None, :], p_WB, rpy_WB)[..., 0, :] - p_BH[leg]
-    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN[leg])
-    return _reach_ok(p_HF, q, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
+    p_BF = feet_in_body(np.asarray(p_WF, float)[..., None, :], p_WB, rpy_WB)[..., 0, :]
+    return leg_ik(p_BF, leg, limits_margin, reach_margin)[1]

@@ -21,10 +21,6 @@ from footdrake.sim.diagram import MakeWalkDiagram, WalkDiagram, set_walk_pose, s
 from footdrake.terrain.builtin import resolve_terrain
 from footdrake.terrain.terrain import Terrain
 
-RECORD_KEYS = ("terrain", "policy", "seed", "reached_goal", "success", "falls", "collisions",
-               "footholds", "failed_actions", "distance_m", "sim_time_s", "wall_time_s",
-               "realtime_factor", "mean_speed_m_s")
-
 
 @dataclass
 class WalkConfig:
