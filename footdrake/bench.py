@@ -5,7 +5,6 @@ process so that figures which are compared (the closed loop against the bare pla
 the same machine load.  ``--quick`` runs a reduced version in seconds, for CI.
 """
 
-from __future__ import annotations
 
 import json
 import os
@@ -39,7 +38,7 @@ class BenchConfig:
     """Also solve eq. 7 at 10x the demonstrations."""
 
     @staticmethod
-    def quick() -> BenchConfig:
+    def quick() -> "BenchConfig":
         return BenchConfig(walk_time=2.0, repeats=1, candidate_grids=(5, 10), eval_runs=2,
                            eval_sim_time=1.0, ik_samples=20, qp_scale_up=False)
 

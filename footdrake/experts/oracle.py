@@ -33,7 +33,6 @@ ends).  The value of a candidate is its cost plus ``discount`` times the best va
 it.  Every level is one vectorised batch.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 
@@ -276,7 +275,7 @@ class _Nodes:
     def __len__(self) -> int:
         return len(self.swing_leg)
 
-    def take(self, idx: np.ndarray) -> _Nodes:
+    def take(self, idx: np.ndarray) -> "_Nodes":
         return _Nodes(self.p_WF[idx], self.p_WB[idx], self.rpy_WB[idx], self.swing_leg[idx])
 
 
@@ -621,7 +620,7 @@ OracleExpert = OraclePolicy
 """The oracle in its role as the demonstrator of section III.B (same class)."""
 
 
-def _nodes_of(state: RobotState) -> _Nodes:
+def _nodes_of(state: RobotState) -> "_Nodes":
     return _Nodes(np.asarray(state.p_WF, float)[None], np.asarray(state.p_WB, float)[None],
                   np.asarray(state.rpy_WB, float)[None], np.array([int(state.swing_leg)]))
 
@@ -688,7 +687,7 @@ def _heading_toward(goal_xy, p_xy, yaw_now: float, max_change: float) -> float:
 def rollout(policy, terrain: Terrain, start: RobotState, goal_xy, steps: int,
             height_map: HeightMap | None = None, crawl: CrawlConfig | None = None,
             candidate_config: CandidateConfig | None = None, stop_at_goal: bool = True,
-            max_yaw_rate: float = 0.08) -> Rollout:
+            max_yaw_rate: float = 0.08) -> "Rollout":
     """Walks ``policy`` with the transition model only (no physics).
 
     At each state the candidates come from make_candidates on ``height_map`` (default: the

@@ -7,7 +7,6 @@ functions are pure numpy so that the planner's transition model F(s, a) and the 
 that the robot actually executes share one definition.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 

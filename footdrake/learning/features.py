@@ -19,7 +19,6 @@ Two families, both vectorised over candidates (no Python loop per candidate):
 shared with the reward of section III.A (planning/reward.py).
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 

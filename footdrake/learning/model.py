@@ -35,7 +35,6 @@ File format ``footdrake-model/1`` (JSON), written atomically by ``save_model``::
 ``load_model`` checks every field (an InputError names the file and the field).
 """
 
-from __future__ import annotations
 
 import dataclasses
 import math
@@ -155,7 +154,7 @@ class LinearValue:
         return np.asarray(phi, float) @ self._w + self._c
 
     @staticmethod
-    def from_estimator(est: Eq7ValueFunction, names) -> LinearValue:
+    def from_estimator(est: Eq7ValueFunction, names) -> "LinearValue":
         return LinearValue(tuple(names), est.theta_.copy(), est.mean_.copy(), est.scale_.copy(),
                            float(est.intercept_), float(est.delta_))
 
@@ -232,14 +231,14 @@ def save_model(model: Model, path) -> None:
     atomic_write_json(path, model_to_dict(model))
 
 
-def load_model(path) -> Model:
+def load_model(path) -> "Model":
     """Reads and validates a ``footdrake-model/1`` file; a bad file is an InputError naming
     the file and the offending field."""
     src = str(path)
     return model_from_dict(check_format(src, load_json(path), MODEL_FORMAT), src)
 
 
-def model_from_dict(doc: dict, source: str = "model") -> Model:
+def model_from_dict(doc: dict, source: str = "model") -> "Model":
     """Builds a Model from its JSON document, validating every field."""
     _keys(doc, source, "", {"format", "gamma", "configs", "templates", "ranking",
                             "value_functions"}, {"training"})
@@ -474,7 +473,7 @@ def _check_demo(d: Demonstration, i: int, source: str) -> None:
 
 
 def train(demoset: DemoSet, config: TrainConfig | None = None,
-          source: str = "demonstrations") -> Model:
+          source: str = "demonstrations") -> "Model":
     """The offline pipeline: template library -> l1 ranking and pruning -> both eq. 7 QPs.
 
     ``source`` names the demonstrations in error messages (e.g. the file).  The returned

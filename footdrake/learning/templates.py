@@ -20,7 +20,6 @@ exp(-1) when the two differ by sigma (1 cm by default) per sample on average, an
 unrelated shapes.  ``template_features`` evaluates it for all patches x templates at once.
 """
 
-from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -133,7 +132,7 @@ class TemplateLibrary:
         return np.concatenate([template_features(patches[s], self.templates[s], cfg.sigma)
                                for s in used], -1)
 
-    def subset(self, keep: np.ndarray) -> TemplateLibrary:
+    def subset(self, keep: np.ndarray) -> "TemplateLibrary":
         """The library restricted to ``keep`` (bool, len(self)), in ``names`` order."""
         keep = np.asarray(keep, bool)
         if keep.shape != (len(self),):
@@ -149,7 +148,7 @@ class TemplateLibrary:
 
 
 def build_library(height_maps: Sequence[HeightMap], candidates_p_WF: Sequence[np.ndarray],
-                  reachable: Sequence[np.ndarray], cfg: TemplateConfig) -> TemplateLibrary:
+                  reachable: Sequence[np.ndarray], cfg: TemplateConfig) -> "TemplateLibrary":
     """The template library of section III.C: the patches at every reachable candidate of
     every demonstration (the expert's choice included), at both scales.
 

@@ -9,7 +9,6 @@ gait phase does not allow contact (mid-swing).  A fall-over is body roll or pitc
 ``max_tilt`` or the body box touching terrain.
 """
 
-from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
@@ -58,7 +57,7 @@ class MonitorState:
         return self
 
     @staticmethod
-    def initial() -> MonitorState:
+    def initial() -> "MonitorState":
         n = len(CHANNELS)
         return MonitorState(np.zeros(n, bool), np.full(n, np.nan))
 
@@ -69,13 +68,13 @@ class MonitorState:
                                np.asarray(self.collisions_by_channel, float)])
 
     @staticmethod
-    def from_vector(x: np.ndarray) -> MonitorState:
+    def from_vector(x: np.ndarray) -> "MonitorState":
         n = len(CHANNELS)
         return MonitorState(x[:n] > 0.5, np.array(x[n:2 * n]), int(x[2 * n]),
                             int(x[2 * n + 1]), bool(x[2 * n + 2] > 0.5),
                             tuple(int(v) for v in x[2 * n + 3:]))
 
-    def recovered(self) -> MonitorState:
+    def recovered(self) -> "MonitorState":
         """The state after the robot was re-placed: counts kept, contacts forgotten."""
         n = len(CHANNELS)
         return replace(self, on=np.zeros(n, bool), pending_since=np.full(n, np.nan),
@@ -84,7 +83,7 @@ class MonitorState:
 
 def update_monitor(state: MonitorState, t: float, forces: np.ndarray,
                    contact_allowed: np.ndarray, roll: float, pitch: float,
-                   cfg: MonitorConfig) -> MonitorState:
+                   cfg: MonitorConfig) -> "MonitorState":
     """One monitor step (see update_monitor_vector, which does the work).
 
     Args:

@@ -1,6 +1,5 @@
 """Candidate footholds F = {f_1 ... f_n} for the swing leg (section III.A)."""
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 
@@ -49,7 +48,7 @@ class CandidateConfig:
         return np.stack([DX.ravel(), DY.ravel()], -1)
 
     @staticmethod
-    def square(n_side: int, half_width: float) -> CandidateConfig:
+    def square(n_side: int, half_width: float) -> "CandidateConfig":
         """An n x n grid spanning +-half_width both ways (for the latency-vs-size curve)."""
         spacing = 2 * half_width / max(n_side - 1, 1)
         return CandidateConfig(n_side, n_side, spacing, spacing)

@@ -16,7 +16,6 @@ centre inside the support triangle of its next swing).  This is *not* the eq. 6 
 function, which is learned (learning/ranking.py).
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 

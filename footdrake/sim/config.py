@@ -1,6 +1,5 @@
 """Typed configuration of a walk (loadable with pydrake.common.yaml.yaml_load_typed)."""
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 

@@ -4,7 +4,6 @@ This is the narrow seam between perception and planning (as towr's HeightMap): p
 features and templates query heights through it and never see the Terrain's boxes.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 
@@ -41,7 +40,7 @@ class HeightMap:
         noise_std: float = 0.0,
         seed: int | None = None,
         margin: float = 0.4,
-    ) -> HeightMap:
+    ) -> "HeightMap":
         """Samples a terrain on a grid (cell centres), with optional Gaussian height noise.
 
         The noise models perception error; it is drawn from ``numpy.random.default_rng(seed)``
@@ -119,6 +118,6 @@ class PerceptionConfig:
     resolution: float = 0.01
     noise_std: float = 0.002
 
-    def perceive(self, terrain: Terrain, seed: int | None) -> HeightMap:
+    def perceive(self, terrain: Terrain, seed: int | None) -> "HeightMap":
         """The perceived height map of ``terrain`` for a run's ``seed``."""
         return HeightMap.from_terrain(terrain, self.resolution, self.noise_std, seed)
