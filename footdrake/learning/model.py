@@ -366,7 +366,8 @@ def _dataclass_from(cls, d, source: str, fld: str):
     for k, v in d.items():
         if k not in fields:
             raise InputError(source, f"{fld}.{k}", "unknown key")
-        t = str(fields[k].type)
+        t = fields[k].type
+        t = t if isinstance(t, str) else getattr(t, "__name__", str(t))
         if t == "int":
             if isinstance(v, bool) or not isinstance(v, int):
                 raise InputError(source, f"{fld}.{k}", f"expected an integer, got {v!r}")
