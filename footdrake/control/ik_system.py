@@ -138,16 +138,17 @@ class FootIK(LeafSystem):
         v = (q_next - q_now - self._h * v_old) / (self._period - self._h)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(v)
 
-    def reset(self, context, q: np.ndarray, t: float) -> None:
+    def reset(self, context) -> None:
         """Stops the velocity command (after the robot was re-placed)."""
         context.get_mutable_discrete_state(self._state_index).SetFromVector(np.zeros(12))
 
 
-def AddFootIK(builder, q_initial: np.ndarray, period: float, plant_time_step: float):
+def AddFootIK(builder, period: float, plant_time_step: float):
     """Adds FootIK and the C++ hold that turns its velocities into the PD's desired state.
 
     Returns (ik, integrator, desired_state_port): ``desired_state_port`` outputs
     [q_d; v_d] in JOINT_NAMES order for ``plant.get_desired_state_input_port(model)``.
+    The held positions start at zero: set them with set_joint_command before simulating.
     """
     ik = builder.AddNamedSystem("foot_ik", FootIK(period, plant_time_step))
     integrator = builder.AddNamedSystem("joint_command_hold",
@@ -157,7 +158,6 @@ def AddFootIK(builder, q_initial: np.ndarray, period: float, plant_time_step: fl
     builder.Connect(integrator.get_output_port(), ik.joint_positions_input)
     builder.Connect(integrator.get_output_port(), mux.get_input_port(0))
     builder.Connect(ik.joint_velocities_output, mux.get_input_port(1))
-    ik.q_initial = np.asarray(q_initial, float)
     return ik, integrator, mux.get_output_port()
 
 

@@ -71,7 +71,7 @@ def set_walk_pose(walk, root_context, pose: StandingPose) -> None:
                    pose)
     set_joint_command(walk.joint_command,
                       walk.joint_command.GetMyMutableContextFromRoot(root_context), pose.q_joints)
-    walk.ik.reset(walk.ik.GetMyMutableContextFromRoot(root_context), pose.q_joints, 0.0)
+    walk.ik.reset(walk.ik.GetMyMutableContextFromRoot(root_context))
 
 
 def set_robot_pose(plant, plant_context, model, pose: StandingPose) -> None:
@@ -138,7 +138,7 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
                                                    config.settle_time)),
                         period=config.crawl.step_duration, offset=config.settle_time))
     gait = builder.AddNamedSystem("crawl_gait", CrawlGait(config.crawl, preview=config.ik_period))
-    ik, hold, desired_state = AddFootIK(builder, pose.q_joints, config.ik_period, pc.time_step)
+    ik, hold, desired_state = AddFootIK(builder, config.ik_period, pc.time_step)
     monitor = builder.AddNamedSystem(
         "contact_monitor", ContactMonitor(plant, scene_graph, model, terrain_ids, config.monitor))
     builder.Connect(plant.get_body_poses_output_port(), planner.body_poses_input)
