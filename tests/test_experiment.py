@@ -13,7 +13,6 @@ import subprocess
 import sys
 import types
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -218,17 +217,6 @@ def test_plot_counts_rejects_unknown_metric(tmp_path):
 # ---------------------------------------------------------------- evaluate (stand-in sim)
 
 
-@dataclass
-class _FakeWalkConfig:
-    terrain: str = "terrain1"
-    policy: str = "proposed"
-    model: str | None = None
-    seed: int = 0
-    max_sim_time: float | None = None
-    html: str | None = None
-    progress: bool = False
-
-
 @pytest.fixture
 def fake_sim(monkeypatch):
     """A stand-in footdrake.sim.walk for testing the orchestration only (jobs=1 runs in
@@ -243,8 +231,10 @@ def fake_sim(monkeypatch):
         return rec(config.terrain, config.policy, k, collisions=k % 3, falls=int(k == 2),
                    footholds=10 + k)
 
+    from footdrake.sim.walk import WalkConfig  # the real config; only run_walk stands in
+
     module = types.ModuleType("footdrake.sim.walk")
-    module.WalkConfig = _FakeWalkConfig
+    module.WalkConfig = WalkConfig
     module.run_walk = run_walk
     monkeypatch.setitem(sys.modules, "footdrake.sim.walk", module)
     return calls
