@@ -67,6 +67,20 @@ def test_body_contact_is_a_collision_and_a_fall():
     assert (s.collisions, s.falls) == (1, 1)
 
 
+def test_roll_pitch_from_quaternion_matches_drake():
+    from pydrake.math import RollPitchYaw
+
+    from footdrake.monitor.events import roll_pitch_from_quaternion
+
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        rpy = rng.uniform([-1.2, -1.2, -3.0], [1.2, 1.2, 3.0])
+        q = RollPitchYaw(rpy).ToQuaternion()
+        got = roll_pitch_from_quaternion(q.w(), q.x(), q.y(), q.z())
+        np.testing.assert_allclose(got, rpy[:2], atol=1e-9,
+                                   err_msg="roll/pitch differ from Drake's RollPitchYaw")
+
+
 def test_recovered_state_keeps_counts():
     s = _run(lambda t: {}, roll=np.radians(40)).recovered()
     assert s.falls == 1 and not s.fallen
@@ -101,7 +115,7 @@ def _standing_diagram(terrain, pose_override=None, duration=0.5):
     monitor = b.AddSystem(ContactMonitor(plant, sg, model, ids))
     allowed = b.AddSystem(ConstantVectorSource(np.ones(4)))
     b.Connect(plant.get_contact_results_output_port(), monitor.contact_results_input)
-    b.Connect(plant.get_body_poses_output_port(), monitor.body_poses_input)
+    b.Connect(plant.get_state_output_port(), monitor.plant_state_input)
     b.Connect(allowed.get_output_port(), monitor.contact_allowed_input)
     diagram = b.Build()
     sim = Simulator(diagram)

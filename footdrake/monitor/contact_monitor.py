@@ -14,6 +14,7 @@ from footdrake.monitor.events import (
     CHANNELS,
     MonitorConfig,
     MonitorState,
+    roll_pitch_from_quaternion,
     update_monitor_vector,
 )
 from footdrake.robot.model import BODY_NAME, LEGS
@@ -43,12 +44,12 @@ class ContactMonitor(LeafSystem):
         name: ContactMonitor
         input_ports:
         - contact_results
-        - body_poses
+        - plant_state
         - contact_allowed
         output_ports:
         - metrics
 
-    ``contact_results`` and ``body_poses`` come from the MultibodyPlant, ``contact_allowed``
+    ``contact_results`` and ``plant_state`` come from the MultibodyPlant, ``contact_allowed``
     from the gait.  A periodic discrete update feeds per-channel contact forces with
     terrain to update_monitor(); ``metrics`` is (collisions, falls, fallen) where fallen is
     1.0 from a fall until the simulation loop re-places the robot (reset_after_fall).
@@ -68,11 +69,13 @@ class ContactMonitor(LeafSystem):
         self._channel = {gid.get_value(): ch for gid, ch in
                          robot_geometry_channels(plant, scene_graph, model).items()}
         self._terrain = {gid.get_value() for gid in terrain_geometry_ids}
-        self._body_index = int(plant.GetBodyByName(BODY_NAME, model).index())
         self.contact_results_input = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
-        self.body_poses_input = self.DeclareAbstractInputPort(
-            "body_poses", plant.get_body_poses_output_port().Allocate())
+        # The body's attitude comes from its floating-base quaternion in the plant's state
+        # vector: cheaper than the list of every body's pose.
+        self._quaternion_start = plant.GetBodyByName(BODY_NAME, model).floating_positions_start()
+        self.plant_state_input = self.DeclareVectorInputPort(
+            "plant_state", plant.num_positions() + plant.num_velocities())
         self.contact_allowed_input = self.DeclareVectorInputPort("contact_allowed", 4)
         self._state_index = self.DeclareDiscreteState(MonitorState.initial().to_vector())
         self.DeclarePeriodicDiscreteUpdateEvent(self._cfg.period, 0.0, self.UpdateMonitor)
@@ -101,10 +104,8 @@ class ContactMonitor(LeafSystem):
 
     def UpdateMonitor(self, context, discrete_state):
         forces = self.channel_forces(self.contact_results_input.Eval(context))
-        R = self.body_poses_input.Eval(context)[self._body_index].rotation().matrix()
-        # Roll and pitch from R_WB (Drake's RollPitchYaw convention), without the object.
-        pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
-        roll = math.atan2(R[2, 1], R[2, 2])
+        i = self._quaternion_start
+        roll, pitch = roll_pitch_from_quaternion(*self.plant_state_input.Eval(context)[i:i + 4])
         tilted = max(abs(roll), abs(pitch)) > self._max_tilt
         x = update_monitor_vector(context.get_discrete_state(self._state_index).get_value(),
                                   context.get_time(), forces,

@@ -81,6 +81,16 @@ class MonitorState:
                        fallen=False)
 
 
+def roll_pitch_from_quaternion(w: float, x: float, y: float, z: float) -> tuple[float, float]:
+    """Roll and pitch (Drake's RollPitchYaw convention) of the rotation of quaternion
+    (w, x, y, z), from the bottom row of its rotation matrix; plain floats, no objects."""
+    n2 = w * w + x * x + y * y + z * z
+    r20 = 2 * (x * z - w * y) / n2
+    r21 = 2 * (y * z + w * x) / n2
+    r22 = 1 - 2 * (x * x + y * y) / n2
+    return math.atan2(r21, r22), -math.asin(max(-1.0, min(1.0, r20)))
+
+
 def update_monitor(state: MonitorState, t: float, forces: np.ndarray,
                    contact_allowed: np.ndarray, roll: float, pitch: float,
                    cfg: MonitorConfig) -> "MonitorState":

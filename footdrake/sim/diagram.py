@@ -147,7 +147,7 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
     builder.Connect(gait.foot_positions_output, ik.foot_positions_input)
     builder.Connect(desired_state, plant.get_desired_state_input_port(model))
     builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_input)
-    builder.Connect(plant.get_body_poses_output_port(), monitor.body_poses_input)
+    builder.Connect(plant.get_state_output_port(), monitor.plant_state_input)
     builder.Connect(gait.contact_allowed_output, monitor.contact_allowed_input)
     visualizer = None
     if meshcat is not None:
