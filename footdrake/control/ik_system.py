@@ -161,6 +161,6 @@ def AddFootIK(builder, period: float, plant_time_step: float):
     return ik, integrator, mux.get_output_port()
 
 
-def set_joint_command(integrator, context, q: np.ndarray) -> None:
-    """Sets the commanded joint positions held by AddFootIK's integrator."""
-    context.SetDiscreteState(np.asarray(q, float))
+def set_joint_command(integrator_context, q: np.ndarray) -> None:
+    """Sets the commanded joint positions held by AddFootIK's integrator (its context)."""
+    integrator_context.SetDiscreteState(np.asarray(q, float))

@@ -57,6 +57,7 @@ from footdrake.planning.candidates import (
     swing_body_pose,
 )
 from footdrake.planning.state import RobotState, StateBatch
+from footdrake.planning.step_planner import heading_toward
 from footdrake.planning.transition import initial_state, transition
 from footdrake.robot.kinematics import leg_ik, legs_ik, points_in_body, rpy_to_matrix
 from footdrake.robot.model import (
@@ -675,15 +676,6 @@ def true_support_height(terrain: Terrain, xy: np.ndarray, radius: float = FOOT_R
     return terrain.height_at(np.asarray(xy, float)[..., None, :] + disc).max(-1)
 
 
-def _heading_toward(goal_xy, p_xy, yaw_now: float, max_change: float) -> float:
-    # The FootholdPlanner's heading rule (footdrake.planning.step_planner): turn toward the
-    # goal by at most max_change per step.
-    d = np.asarray(goal_xy, float) - np.asarray(p_xy, float)[:2]
-    want = np.arctan2(d[1], d[0])
-    delta = (want - yaw_now + np.pi) % (2 * np.pi) - np.pi
-    return float(yaw_now + np.clip(delta, -max_change, max_change))
-
-
 def rollout(policy, terrain: Terrain, start: RobotState, goal_xy, steps: int,
             height_map: HeightMap | None = None, crawl: CrawlConfig | None = None,
             candidate_config: CandidateConfig | None = None, stop_at_goal: bool = True,
@@ -722,7 +714,7 @@ def rollout(policy, terrain: Terrain, start: RobotState, goal_xy, steps: int,
         p = np.array([xy[0], xy[1], float(true_support_height(terrain, xy))])
         feet = transition(state, p, crawl).p_WF[0]
         leg = next_swing_leg(state.swing_leg)
-        yaw = _heading_toward(goal_xy, feet[:, :2].mean(0), state.rpy_WB[2], max_yaw_rate)
+        yaw = heading_toward(goal_xy, feet[:, :2].mean(0), state.rpy_WB[2], max_yaw_rate)
         state = initial_state(feet, yaw, crawl, leg)
         states.append(state)
         cands.append(c)

@@ -123,11 +123,6 @@ def value_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMap
                           -1)
 
 
-def take(batch: StateBatch, idx: np.ndarray) -> StateBatch:
-    """The sub-batch of states ``idx`` (StateBatch.take)."""
-    return batch.take(idx)
-
-
 # ----------------------------------------------------------------------------- the model
 
 @dataclass(frozen=True, eq=False)
@@ -497,7 +492,7 @@ def train(demoset: DemoSet, config: TrainConfig | None = None,
     feats, chosen = [], []
     for c in ctx:
         idx = np.flatnonzero(c.reachable)
-        feats.append(ranking_features(take(c.next_states, idx), c.p_WF[idx], c.p_nominal,
+        feats.append(ranking_features(c.next_states.take(idx), c.p_WF[idx], c.p_nominal,
                                       c.goal_xy, c.height_map, cfg.features, cfg.templates,
                                       library))
         chosen.append(int(np.searchsorted(idx, c.chosen)))
@@ -574,7 +569,7 @@ def _fit_eq7(ctx: list[_DemoContext], subs: list[np.ndarray], templates: Templat
         idx = np.concatenate([[c.chosen], sub]).astype(int)
         phi_s.append(value_features(c.state.as_batch(), c.goal_xy, c.height_map,
                                     cfg.templates, templates)[0])
-        phi_n = value_features(take(c.next_states, idx), c.goal_xy, c.height_map, cfg.templates,
+        phi_n = value_features(c.next_states.take(idx), c.goal_xy, c.height_map, cfg.templates,
                                templates)
         k = phi_n.shape[1]
         phi_star.append(phi_n[0])

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from footdrake.learning.model import VARIANTS, Model, ranking_features, take, value_features
+from footdrake.learning.model import VARIANTS, Model, ranking_features, value_features
 from footdrake.planning.candidates import Candidates
 from footdrake.planning.reward import reward
 from footdrake.planning.state import RobotState
@@ -45,7 +45,7 @@ class RankingPolicy:
         """R(f) = W^T x(f) for candidates ``idx`` (default all): (len(idx),)."""
         m = self.model
         idx = np.arange(len(candidates)) if idx is None else np.asarray(idx)
-        X = ranking_features(take(candidates.next_states, idx), candidates.p_WF[idx],
+        X = ranking_features(candidates.next_states.take(idx), candidates.p_WF[idx],
                              candidates.p_WF[candidates.nominal_index], goal_xy, height_map,
                              m.feature_config, m.template_config, m.templates)
         return X @ self._w
@@ -73,7 +73,7 @@ class ValueFunctionPolicy:
         """R(s, a) + gamma V-hat(F(s, a)) for candidates ``idx`` (default all)."""
         m = self.model
         idx = np.arange(len(candidates)) if idx is None else np.asarray(idx)
-        nxt = take(candidates.next_states, idx)
+        nxt = candidates.next_states.take(idx)
         r = reward(state, candidates.p_WF[idx], nxt, candidates.reachable[idx], goal_xy,
                    height_map, m.crawl, m.reward_weights)
         phi = value_features(nxt, goal_xy, height_map, m.template_config, self._templates)

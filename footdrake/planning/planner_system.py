@@ -54,10 +54,6 @@ class FootholdPlanner(LeafSystem):
         k = np.ceil((t - self._offset) / self._period - 1e-9)
         return float(self._offset + max(k, 0) * self._period)
 
-    @property
-    def policy(self) -> FootholdPolicy:
-        return self._policy
-
     def measured_feet(self, context) -> np.ndarray:
         """(4, 3) contact points under the foot spheres, from the plant's body poses."""
         poses = self.body_poses_input.Eval(context)

@@ -86,8 +86,8 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     stable, inside its support triangle, just with less margin).
     """
     for fraction in RECOVERY_MARGIN_FRACTIONS:
-        crawl = replace(problem.crawl,
-                        stability_margin=fraction * problem.crawl.stability_margin)
+        crawl = problem.crawl if fraction == 1.0 else replace(
+            problem.crawl, stability_margin=fraction * problem.crawl.stability_margin)
         state = initial_state(feet, yaw, crawl, leg)
         candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
         if candidates.reachable.any():

@@ -69,8 +69,8 @@ def set_walk_pose(walk, root_context, pose: StandingPose) -> None:
     """Puts the robot in ``pose`` at rest and makes the joint command hold it."""
     set_robot_pose(walk.plant, walk.plant.GetMyMutableContextFromRoot(root_context), walk.model,
                    pose)
-    set_joint_command(walk.joint_command,
-                      walk.joint_command.GetMyMutableContextFromRoot(root_context), pose.q_joints)
+    set_joint_command(walk.joint_command.GetMyMutableContextFromRoot(root_context),
+                      pose.q_joints)
     walk.ik.reset(walk.ik.GetMyMutableContextFromRoot(root_context))
 
 

@@ -145,10 +145,11 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
             reached = True
             break
         metrics = walk.monitor.metrics_output.Eval(walk.monitor.GetMyContextFromRoot(context))
+        fallen = metrics[2] > 0.5
         stuck = walk.planner.get_planner_state(walk.planner.GetMyContextFromRoot(context)).stuck
-        if metrics[2] > 0.5 or stuck:
-            stuck_replacements += int(stuck and metrics[2] <= 0.5)
-            replace_after_fall(walk, simulator, goal, stuck=stuck and metrics[2] <= 0.5)
+        if fallen or stuck:
+            stuck_replacements += int(stuck and not fallen)
+            replace_after_fall(walk, simulator, goal, stuck=stuck and not fallen)
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.close()

@@ -35,33 +35,25 @@ def _is_number(v: Any) -> bool:
 
 
 def _number(source: str, field: str, v: Any, *, positive: bool = False,
-            nonnegative: bool = False) -> float:
+            nonnegative: bool = False, where: str = "") -> float:
+    """A finite number (optionally > 0 or >= 0); ``where`` prefixes the message."""
     if not _is_number(v):
-        raise InputError(source, field, f"expected a number, got {_describe(v)}")
+        raise InputError(source, field, f"{where}expected a number, got {_describe(v)}")
     x = float(v)
     if not math.isfinite(x):
-        raise InputError(source, field, f"must be finite, got {v!r}")
+        raise InputError(source, field, f"{where}must be finite, got {v!r}")
     if positive and not x > 0:
-        raise InputError(source, field, f"must be > 0, got {v!r}")
+        raise InputError(source, field, f"{where}must be > 0, got {v!r}")
     if nonnegative and not x >= 0:
-        raise InputError(source, field, f"must be >= 0, got {v!r}")
+        raise InputError(source, field, f"{where}must be >= 0, got {v!r}")
     return x
 
 
 def _vector(source: str, field: str, v: Any, n: int, *, positive: bool = False) -> tuple:
     if not isinstance(v, list) or len(v) != n:
         raise InputError(source, field, f"expected a list of {n} numbers, got {_describe(v)}")
-    out = []
-    for i, x in enumerate(v):
-        if not _is_number(x):
-            raise InputError(source, field, f"element {i}: expected a number, got {_describe(x)}")
-        fx = float(x)
-        if not math.isfinite(fx):
-            raise InputError(source, field, f"element {i}: must be finite, got {x!r}")
-        if positive and not fx > 0:
-            raise InputError(source, field, f"element {i}: must be > 0, got {x!r}")
-        out.append(fx)
-    return tuple(out)
+    return tuple(_number(source, field, x, positive=positive, where=f"element {i}: ")
+                 for i, x in enumerate(v))
 
 
 _describe = describe_json_value
