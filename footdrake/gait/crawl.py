@@ -44,8 +44,13 @@ class CrawlConfig:
         return self.shift_duration + self.swing_duration
 
 
+_AFTER = {leg: CRAWL_ORDER[(k + 1) % 4] for k, leg in enumerate(CRAWL_ORDER)}
+
+
 def next_swing_leg(leg) -> np.ndarray | int:
     """The leg that swings after ``leg`` in CRAWL_ORDER (vectorised)."""
+    if isinstance(leg, int | np.integer):
+        return _AFTER[int(leg)]
     order = np.array(CRAWL_ORDER)
     pos = np.argsort(order)[np.asarray(leg)]
     out = order[(pos + 1) % 4]
@@ -66,59 +71,78 @@ def rotation_z(yaw) -> np.ndarray:
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
+# The triangle helpers below treat the three edges at once: edge i runs from vertex i to
+# vertex _NEXT[i].  A decision evaluates them for every candidate, and one numpy operation
+# over (..., 3, 2) costs about as much as one over (..., 2): three times fewer calls.
+_NEXT = np.array([1, 2, 0])
+
+
+def _edges(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edge vectors (..., 3, 2) of triangles tri (..., 3, 2) and their lengths (..., 3)."""
+    e = tri[..., _NEXT, :] - tri
+    return e, np.sqrt(_sq(e))
+
+
+def _sq(v: np.ndarray) -> np.ndarray:
+    """Squared norms over the last axis (faster than np.linalg.norm on small arrays)."""
+    return np.einsum("...i,...i->...", v, v)
+
+
+def _orientation(e: np.ndarray) -> np.ndarray:
+    """+1 for counter-clockwise triangles (and degenerate ones), -1 for clockwise, from
+    their edge vectors e (..., 3, 2)."""
+    cross = e[..., 0, 0] * e[..., 1, 1] - e[..., 0, 1] * e[..., 1, 0]
+    return np.where(cross < 0, -1.0, 1.0)
+
+
 def triangle_incenter(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Incentre and inradius of triangles tri (..., 3, 2): the point of largest margin."""
-    a = np.linalg.norm(tri[..., 1, :] - tri[..., 2, :], axis=-1)
-    b = np.linalg.norm(tri[..., 2, :] - tri[..., 0, :], axis=-1)
-    c = np.linalg.norm(tri[..., 0, :] - tri[..., 1, :], axis=-1)
-    p = a + b + c
-    center = (a[..., None] * tri[..., 0, :] + b[..., None] * tri[..., 1, :]
-              + c[..., None] * tri[..., 2, :]) / np.maximum(p, 1e-12)[..., None]
-    e1 = tri[..., 1, :] - tri[..., 0, :]
-    e2 = tri[..., 2, :] - tri[..., 0, :]
-    area = 0.5 * np.abs(e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0])
-    return center, 2 * area / np.maximum(p, 1e-12)
+    e, length = _edges(tri)
+    # Each vertex is weighted by the length of the side opposite it (edge i + 1).
+    p = np.maximum(length.sum(-1), 1e-12)
+    center = np.einsum("...k,...ki->...i", length[..., _NEXT], tri) / p[..., None]
+    area = 0.5 * np.abs(e[..., 0, 0] * e[..., 1, 1] - e[..., 0, 1] * e[..., 1, 0])
+    return center, 2 * area / p
 
 
 def support_margin(p_xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """Signed distance of points (..., 2) inside triangles (..., 3, 2): positive inside,
     the distance to the nearest edge (the static stability margin)."""
-    e1 = tri[..., 1, :] - tri[..., 0, :]
-    e2 = tri[..., 2, :] - tri[..., 0, :]
-    orient = np.sign(e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0])
-    orient = np.where(orient == 0, 1.0, orient)
-    dists = []
-    for i in range(3):
-        a, b = tri[..., i, :], tri[..., (i + 1) % 3, :]
-        e = b - a
-        cross = e[..., 0] * (p_xy[..., 1] - a[..., 1]) - e[..., 1] * (p_xy[..., 0] - a[..., 0])
-        dists.append(orient * cross / np.maximum(np.linalg.norm(e, axis=-1), 1e-12))
-    return np.min(np.stack(dists, -1), axis=-1)
+    e, length = _edges(tri)
+    r = np.asarray(p_xy, float)[..., None, :] - tri  # vertex i to the point
+    cross = e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0]
+    return (_orientation(e)[..., None] * cross / np.maximum(length, 1e-12)).min(-1)
 
 
 def stance_triangle(p_WF: np.ndarray, swing_leg) -> np.ndarray:
     """(..., 3, 2) xy of the three stance feet when ``swing_leg`` lifts (p_WF (..., 4, 3))."""
     p_WF = np.asarray(p_WF, float)
-    swing_leg = np.broadcast_to(np.asarray(swing_leg), p_WF.shape[:-2])
-    idx = np.array([[j for j in range(4) if j != i] for i in range(4)])[swing_leg]  # (..., 3)
-    return np.take_along_axis(p_WF[..., :2], idx[..., None], axis=-2)
+    swing_leg = np.asarray(swing_leg)
+    if swing_leg.ndim == 0 or (swing_leg.size and (swing_leg == swing_leg.flat[0]).all()):
+        # One leg for the whole batch (every candidate of a decision): plain slicing.
+        return p_WF[..., _STANCE[int(swing_leg.flat[0]) if swing_leg.size else 0], :2]
+    swing_leg = np.broadcast_to(swing_leg, p_WF.shape[:-2])
+    return np.take_along_axis(p_WF[..., :2], _STANCE[swing_leg][..., None], axis=-2)
+
+
+_STANCE = np.array([[j for j in range(4) if j != i] for i in range(4)])
+"""_STANCE[i]: the legs that stand while leg i swings."""
 
 
 def closest_point_in_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     """The point of triangles tri (..., 3, 2) closest to points p (..., 2) (vectorised)."""
-    best = np.asarray(p, float).copy()
-    inside = support_margin(p, tri) >= 0
-    best_d = np.full(best.shape[:-1], np.inf)
-    for i in range(3):
-        a, b = tri[..., i, :], tri[..., (i + 1) % 3, :]
-        e = b - a
-        t = np.clip(np.sum((p - a) * e, -1) / np.maximum(np.sum(e * e, -1), 1e-12), 0, 1)
-        q = a + t[..., None] * e
-        d = np.linalg.norm(p - q, axis=-1)
-        take = d < best_d
-        best_d = np.where(take, d, best_d)
-        best = np.where((take & ~inside)[..., None], q, best)
-    return best
+    p = np.asarray(p, float)
+    e = tri[..., _NEXT, :] - tri
+    r = p[..., None, :] - tri
+    inside = _orientation(e)[..., None] * (e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0])
+    inside = (inside >= 0).all(-1)
+    # The nearest point of each edge, then the nearest edge (the first one on ties).
+    t = np.clip(np.einsum("...i,...i->...", r, e) / np.maximum(_sq(e), 1e-12), 0, 1)
+    q = tri + t[..., None] * e
+    k = _sq(p[..., None, :] - q).argmin(-1)
+    q = q.reshape(-1, 3, 2)
+    best = q[np.arange(len(q)), k.ravel()].reshape(k.shape + (2,))
+    return np.where(inside[..., None], p, best)
 
 
 def body_xy_in_support(p_WF: np.ndarray, swing_leg, margin: float) -> np.ndarray:
@@ -151,10 +175,12 @@ def body_height_and_tilt(p_WF: np.ndarray, yaw, cfg: CrawlConfig):
     right = 0.5 * (h[..., 1] + h[..., 3])
     length = 2 * p_BH[0, 0]
     width = 2 * cfg.stance_width
-    pitch = np.clip(-np.arctan2(front - hind, length), -cfg.max_body_tilt, cfg.max_body_tilt)
-    roll = np.clip(np.arctan2(left - right, width), -cfg.max_body_tilt, cfg.max_body_tilt)
-    yaw = np.broadcast_to(np.asarray(yaw, float), z.shape)
-    return z, np.stack([roll, pitch, yaw], -1)
+    rpy = np.empty(z.shape + (3,))
+    rpy[..., 0] = np.arctan2(left - right, width)
+    rpy[..., 1] = -np.arctan2(front - hind, length)
+    np.clip(rpy[..., :2], -cfg.max_body_tilt, cfg.max_body_tilt, out=rpy[..., :2])
+    rpy[..., 2] = yaw
+    return z, rpy
 
 
 def body_pose_for_step(p_WF: np.ndarray, swing_leg, yaw, cfg: CrawlConfig):
@@ -179,11 +205,16 @@ def nominal_foothold_xy(p_WF: np.ndarray, yaw, leg, cfg: CrawlConfig) -> np.ndar
     offset plus 5/8 of a stride ahead.  In a steady crawl the centroid advances a quarter
     stride per step, so every foot then stays within +-3/8 stride of its hip.
     """
+    c = np.asarray(p_WF, float)[..., :2].mean(-2)
+    if np.ndim(leg) == 0 and np.ndim(yaw) == 0:
+        # One state (every planner decision): scalar arithmetic, no batch machinery.
+        fx, fy = p_BH[leg, 0] + 0.625 * cfg.stride, np.sign(p_BH[leg, 1]) * cfg.stance_width
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        return c + np.array([cy * fx - sy * fy, sy * fx + cy * fy])
     leg = np.asarray(leg)
     p_B = np.stack([p_BH[leg, 0] + 0.625 * cfg.stride,
                     np.sign(p_BH[leg, 1]) * cfg.stance_width], -1)
     R = rotation_z(np.asarray(yaw, float))
-    c = np.asarray(p_WF, float)[..., :2].mean(-2)
     return c + np.einsum("...ij,...j->...i", R, p_B)
 
 

@@ -24,7 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.gait.crawl import stance_triangle, support_margin
 from footdrake.planning.state import StateBatch
 from footdrake.robot.kinematics import rpy_to_matrix
 from footdrake.robot.model import BODY_SIZE, FOOT_RADIUS, SHANK_LENGTH, THIGH_LENGTH, p_BH
@@ -116,18 +115,26 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
     p_WF = np.asarray(batch.p_WF, float)
     p_WB = np.asarray(batch.p_WB, float)
     rpy = np.asarray(batch.rpy_WB, float)
-    feet_d = np.linalg.norm(p_WF[..., :2] - goal, axis=-1).mean(-1)
-    body_d = np.linalg.norm(p_WB[:, :2] - goal, axis=-1)
-    margin = support_margin(p_WB[:, :2], stance_triangle(p_WF, batch.swing_leg))
+    feet_d = feet_goal_distance(p_WF, goal)
+    g = p_WB[:, :2] - goal
+    body_d = np.sqrt(np.einsum("ni,ni->n", g, g))
+    margin = batch.support_margin
     z = p_WF[..., 2]
-    R = rpy_to_matrix(rpy)  # (n, 3, 3), shared by the two body-frame features
+    R = batch.R_WB  # (n, 3, 3), shared by the two body-frame features
     d = p_WF + np.array([0.0, 0.0, FOOT_RADIUS]) - p_WB[:, None, :]
     off = d @ R - p_BH  # (n, 4, 3) hip to foot-sphere centre, body frame (R^T d per foot)
-    ext = np.sqrt((off * off).sum(-1)).max(-1) / (THIGH_LENGTH + SHANK_LENGTH)
-    hip_off = (off[..., :2] ** 2).sum(-1).mean(-1)
+    sq = off * off
+    ext = np.sqrt(sq.sum(-1).max(-1)) / (THIGH_LENGTH + SHANK_LENGTH)
+    hip_off = (sq[..., 0] + sq[..., 1]).mean(-1)
     return np.stack([-feet_d, -body_d, margin, np.abs(rpy[:, 0]), np.abs(rpy[:, 1]),
                      z.max(-1) - z.min(-1), _body_clearance(p_WB, R, height_map), ext,
                      hip_off], -1)
+
+
+def feet_goal_distance(p_WF: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
+    """(...,) mean xy distance of the feet p_WF (..., 4, 3) to the goal (2,)."""
+    d = p_WF[..., :2] - goal_xy
+    return np.sqrt(np.einsum("...i,...i->...", d, d)).mean(-1)
 
 
 # Bottom face of the body: a 5 x 3 grid in the body frame.
@@ -212,7 +219,7 @@ def _edge_segments(height_map: HeightMap, ix: np.ndarray, iy: np.ndarray, thresh
     res = height_map.resolution
     x = height_map.origin[0] + ix * res
     y = height_map.origin[1] + iy * res
-    H = height_map.height_at(np.stack(np.meshgrid(x, y), -1))  # (len(iy), len(ix))
+    H = height_map.cell_heights(ix[None, :], iy[:, None])  # (len(iy), len(ix))
     r, j = np.nonzero(np.abs(H[:, 1:] - H[:, :-1]) > threshold)
     vertical = np.stack([x[j] + 0.5 * res, y[r]], -1)
     r, j = np.nonzero(np.abs(H[1:, :] - H[:-1, :]) > threshold)

@@ -23,10 +23,11 @@ unrelated shapes.  ``template_features`` evaluates it for all patches x template
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from footdrake.terrain.heightmap import HeightMap, patch_offsets
+from footdrake.terrain.heightmap import HeightMap
 
 SCALES: tuple[str, ...] = ("medium", "large")
 
@@ -61,11 +62,7 @@ def extract_patches(height_map: HeightMap, p_WF: np.ndarray, cfg: TemplateConfig
     ``p_WF[:, 2]``: scale -> (n, samples * samples), rows along y, columns along x."""
     p = np.atleast_2d(np.asarray(p_WF, float))
     scales = list(scales)
-    if not scales:
-        return {}
-    # All scales in one look-up: (n, scales, samples, samples).
-    offs = np.stack([patch_offsets(cfg.sizes[s], cfg.samples) for s in scales])
-    H = height_map.height_at(p[:, None, None, None, :2] + offs)
+    H = height_map.patches(p[:, :2], [cfg.sizes[s] for s in scales], cfg.samples)
     H = H.reshape(len(p), len(scales), -1) - p[:, 2:3, None]
     return {s: H[:, i] for i, s in enumerate(scales)}
 
@@ -129,8 +126,32 @@ class TemplateLibrary:
         if not used:
             return np.zeros((n, 0))
         patches = extract_patches(height_map, p_WF, cfg, used)
-        return np.concatenate([template_features(patches[s], self.templates[s], cfg.sigma)
-                               for s in used], -1)
+        if len(used) == 1:
+            return template_features(patches[used[0]], self.templates[used[0]], cfg.sigma)
+        # Both scales in one product: the templates as a block matrix (each row zero outside
+        # its own scale's columns), so ||P - T||^2 = |P_scale|^2 + |T|^2 - 2 P . T_block.
+        T, onehot, T_sq = self._blocks
+        P = np.concatenate([patches[s] for s in used], -1)
+        P_sq = (P * P).reshape(len(P), len(used), -1).sum(-1)
+        sq = P_sq @ onehot + T_sq - 2.0 * (P @ T.T)
+        return np.exp(-np.maximum(sq, 0.0) / (cfg.dim * cfg.sigma * cfg.sigma))
+
+    @cached_property
+    def _blocks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The used scales' templates as one block matrix (t, scales * d), which scale each
+        template belongs to (scales, t) and the templates' squared norms (t,)."""
+        used = [s for s in SCALES if len(self.templates[s])]
+        d = self.templates[used[0]].shape[1]
+        t = len(self)
+        T = np.zeros((t, len(used) * d))
+        onehot = np.zeros((len(used), t))
+        row = 0
+        for i, s in enumerate(used):
+            k = len(self.templates[s])
+            T[row:row + k, i * d:(i + 1) * d] = self.templates[s]
+            onehot[i, row:row + k] = 1.0
+            row += k
+        return T, onehot, (T * T).sum(-1)
 
     def subset(self, keep: np.ndarray) -> "TemplateLibrary":
         """The library restricted to ``keep`` (bool, len(self)), in ``names`` order."""

@@ -8,9 +8,11 @@ import numpy as np
 from footdrake.gait.crawl import CrawlConfig, body_height_and_tilt, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
-from footdrake.robot.kinematics import feet_reachable, foot_reachable
+from footdrake.robot.kinematics import points_in_body, reachable_in_body, rpy_to_matrix
 from footdrake.robot.model import FOOT_RADIUS
 from footdrake.terrain.heightmap import HeightMap
+
+_OFFSETS: dict[tuple, np.ndarray] = {}
 
 
 @dataclass
@@ -41,11 +43,16 @@ class CandidateConfig:
 
     def offsets(self) -> np.ndarray:
         """(count, 2) offsets from the nominal foothold (forward, left) in the heading
-        frame; index iy * grid_x + ix, x varying fastest."""
-        kx = (np.arange(self.grid_x) - (self.grid_x - 1) / 2) * self.spacing_x
-        ky = (np.arange(self.grid_y) - (self.grid_y - 1) / 2) * self.spacing_y
-        DX, DY = np.meshgrid(kx, ky)
-        return np.stack([DX.ravel(), DY.ravel()], -1)
+        frame; index iy * grid_x + ix, x varying fastest (read-only, cached)."""
+        key = (self.grid_x, self.grid_y, self.spacing_x, self.spacing_y)
+        if key not in _OFFSETS:
+            kx = (np.arange(self.grid_x) - (self.grid_x - 1) / 2) * self.spacing_x
+            ky = (np.arange(self.grid_y) - (self.grid_y - 1) / 2) * self.spacing_y
+            DX, DY = np.meshgrid(kx, ky)
+            offs = np.stack([DX.ravel(), DY.ravel()], -1)
+            offs.setflags(write=False)
+            _OFFSETS[key] = offs
+        return _OFFSETS[key]
 
     @staticmethod
     def square(n_side: int, half_width: float) -> "CandidateConfig":
@@ -94,8 +101,15 @@ def swing_body_pose(state: RobotState, p_WF_new: np.ndarray, crawl: CrawlConfig)
     """
     feet = np.repeat(state.p_WF[None], len(p_WF_new), axis=0)
     feet[:, state.swing_leg] = p_WF_new
-    z, rpy = body_height_and_tilt(feet, state.rpy_WB[2], crawl)
-    p = np.repeat(state.p_WB[None], len(p_WF_new), axis=0)
+    return _swing_body_pose(state, feet, crawl)
+
+
+def _swing_body_pose(state: RobotState, feet: np.ndarray, crawl: CrawlConfig,
+                     z_rpy: tuple[np.ndarray, np.ndarray] | None = None):
+    """swing_body_pose given the feet after each step, (n, 4, 3); ``z_rpy``, if given, is
+    body_height_and_tilt of those feet at the state's heading, already computed."""
+    z, rpy = z_rpy if z_rpy is not None else body_height_and_tilt(feet, state.rpy_WB[2], crawl)
+    p = np.repeat(state.p_WB[None], len(feet), axis=0)
     down = z <= state.p_WB[2]
     p[down, 2] = z[down]
     rpy[~down] = state.rpy_WB
@@ -109,18 +123,22 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     leg = state.swing_leg
     yaw = state.rpy_WB[2]
     center = nominal_foothold_xy(state.p_WF, yaw, leg, crawl)
-    offs = config.offsets()
     c, s = np.cos(yaw), np.sin(yaw)
-    xy = center + offs @ np.array([[c, s], [-s, c]])
+    xy = center + config.offsets() @ np.array([[c, s], [-s, c]])
     p = np.concatenate([xy, height_map.support_height(xy, FOOT_RADIUS)[:, None]], -1)
     nxt = transition(state, p, crawl)
-    # Reachable during the swing (from the swing's body pose) and after it (every foot
-    # from the next body pose).
-    # The swing body pose must reach both the foot's lift-off point and the new foothold.
-    p_sw, rpy_sw = swing_body_pose(state, p, crawl)
-    during = (foot_reachable(np.broadcast_to(state.p_WF[leg], p.shape), leg, p_sw, rpy_sw)
-              & foot_reachable(p, leg, p_sw, rpy_sw))
-    after = feet_reachable(nxt.p_WF, nxt.p_WB, nxt.rpy_WB).all(axis=-1)
-    return Candidates(p_WF=p, reachable=during & after,
-                      nominal_index=config.nominal_index, next_states=nxt,
-                      swing_p_WB=p_sw, swing_rpy_WB=rpy_sw, grid_x=config.grid_x)
+    # The next body pose's height and attitude are those of the same feet at the same
+    # heading (transition, body_pose_for_step): the swing pose starts from them.
+    p_sw, rpy_sw = _swing_body_pose(state, nxt.p_WF, crawl, (nxt.p_WB[:, 2], nxt.rpy_WB.copy()))
+    # Reachable during the swing: from the swing's body pose the leg reaches its lift-off
+    # point and the new foothold; and after it: every foot from the next body pose.  One
+    # closed-form IK call (robot.kinematics.reachable_in_body, its planning margins) for the
+    # six feet per candidate.
+    lift = np.broadcast_to(state.p_WF[leg], p.shape)
+    p_B_swing = points_in_body(np.stack([lift, p], 1), p_sw, rpy_to_matrix(rpy_sw))  # (n, 2, 3)
+    p_B_next = points_in_body(nxt.p_WF, nxt.p_WB, nxt.R_WB)  # (n, 4, 3)
+    legs = np.array([leg, leg, 0, 1, 2, 3])
+    ok = reachable_in_body(np.concatenate([p_B_swing, p_B_next], 1), legs).all(-1)
+    return Candidates(p_WF=p, reachable=ok, nominal_index=config.nominal_index,
+                      next_states=nxt, swing_p_WB=p_sw, swing_rpy_WB=rpy_sw,
+                      grid_x=config.grid_x)

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.gait.crawl import CrawlConfig, stance_triangle, support_margin
-from footdrake.learning.features import step_edge_distance
+from footdrake.gait.crawl import CrawlConfig
+from footdrake.learning.features import feet_goal_distance, step_edge_distance
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.robot.kinematics import foot_reachable
 from footdrake.terrain.heightmap import HeightMap
@@ -78,8 +78,8 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
     n = len(p)
     goal = np.asarray(goal_xy, float)[:2]
     leg = int(state.swing_leg)
-    d_now = np.linalg.norm(state.p_WF[:, :2] - goal, axis=-1).mean()
-    d_next = np.linalg.norm(next_states.p_WF[..., :2] - goal, axis=-1).mean(-1)
+    d_now = feet_goal_distance(state.p_WF, goal)
+    d_next = feet_goal_distance(next_states.p_WF, goal)
 
     # Swing collision.  The gait's swing (gait/swing.py) is box-shaped: the foot rises
     # straight up to an apex step_clearance above the highest perceived terrain under the
@@ -107,9 +107,7 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
 
     edge = step_edge_distance(height_map, p[:, :2], w.edge_clearance, w.edge_threshold)
 
-    margin = support_margin(next_states.p_WB[:, :2],
-                            stance_triangle(next_states.p_WF, next_states.swing_leg))
-    fall = np.clip((w.fall_margin - margin) / w.fall_margin, 0.0, 1.0)
+    fall = np.clip((w.fall_margin - next_states.support_margin) / w.fall_margin, 0.0, 1.0)
     return {
         "progress": d_now - d_next,
         "swing_collision": (obstacle & ~apex_ok).astype(float),

@@ -7,6 +7,7 @@ features, rewards and the value function are evaluated for all candidates at onc
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -61,15 +62,39 @@ class StateBatch:
         return self.p_WF.shape[0]
 
     def take(self, idx) -> StateBatch:
-        """The sub-batch of states ``idx``."""
+        """The sub-batch of states ``idx`` (with the derived quantities already computed)."""
         idx = np.asarray(idx)
-        return StateBatch(self.p_WF[idx], self.p_WB[idx], self.rpy_WB[idx],
-                          self.swing_leg[idx], self.moved_leg[idx])
+        sub = StateBatch(self.p_WF[idx], self.p_WB[idx], self.rpy_WB[idx],
+                         self.swing_leg[idx], self.moved_leg[idx])
+        for name in _DERIVED:
+            if name in self.__dict__:
+                sub.__dict__[name] = self.__dict__[name][idx]
+        return sub
+
+    @cached_property
+    def R_WB(self) -> np.ndarray:
+        """(n, 3, 3) the body rotations (robot.kinematics.rpy_to_matrix), computed once."""
+        from footdrake.robot.kinematics import rpy_to_matrix
+
+        return rpy_to_matrix(self.rpy_WB)
 
     def __getitem__(self, i: int) -> RobotState:
         return RobotState(self.p_WF[i], self.p_WB[i], self.rpy_WB[i], int(self.swing_leg[i]))
+
+    @cached_property
+    def support_margin(self) -> np.ndarray:
+        """(n,) the static stability margin each state keeps while its swing leg swings:
+        the body centre's signed distance inside the other three feet's support triangle
+        (computed once, shared by the reward and the features)."""
+        from footdrake.gait.crawl import stance_triangle, support_margin
+
+        return support_margin(self.p_WB[:, :2], stance_triangle(self.p_WF, self.swing_leg))
 
     @property
     def p_WF_moved(self) -> np.ndarray:
         """(n, 3) the foothold of the leg placed last (where templates are evaluated)."""
         return self.p_WF[np.arange(len(self)), self.moved_leg]
+
+
+_DERIVED = ("R_WB", "support_margin")
+"""StateBatch's cached per-state quantities (cached_property: the arrays are never written)."""

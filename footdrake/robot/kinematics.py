@@ -10,6 +10,7 @@ from footdrake.robot.model import (
     KNEE_SIGN,
     SHANK_LENGTH,
     THIGH_LENGTH,
+    leg_ik_angles,
     leg_inverse_kinematics,
     p_BH,
 )
@@ -72,11 +73,28 @@ def leg_ik(p_BF: np.ndarray, leg, limits_margin: float = 0.05, reach_margin: flo
     return q, reach_ok(p_HF, q, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
 
 
+def reachable_in_body(p_BF: np.ndarray, leg, limits_margin: float = 0.05,
+                      reach_margin: float = 0.005) -> np.ndarray:
+    """leg_ik's reachable flag alone, without assembling the joint angles: the planner asks
+    it for hundreds of points per decision, and testing each joint's array separately
+    takes about half the numpy passes."""
+    p_HF = p_BF - p_BH[leg]
+    lim = JOINT_LIMITS[leg]
+    lo = lim[..., 0] + limits_margin
+    hi = lim[..., 1] - limits_margin
+    phi, t1, t2, d2, ok = leg_ik_angles(p_HF, KNEE_SIGN[leg])
+    reach = THIGH_LENGTH + SHANK_LENGTH - reach_margin
+    return (ok & (phi >= lo[..., 0]) & (phi <= hi[..., 0]) & (t1 >= lo[..., 1])
+            & (t1 <= hi[..., 1]) & (t2 >= lo[..., 2]) & (t2 <= hi[..., 2])
+            & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04))
+
+
 def feet_reachable(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray,
                    limits_margin: float = 0.05, reach_margin: float = 0.005) -> np.ndarray:
     """(..., 4) whether each foothold is reachable from the body pose, with margins on the
     joint limits [rad] and on full leg extension [m]."""
-    return legs_ik(feet_in_body(p_WF, p_WB, rpy_WB), limits_margin, reach_margin)[1]
+    return reachable_in_body(feet_in_body(p_WF, p_WB, rpy_WB), np.arange(4), limits_margin,
+                             reach_margin)
 
 
 def foot_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndarray,
@@ -84,4 +102,4 @@ def foot_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndar
     """feet_reachable for one ``leg``'s foot at contact points p_WF (..., 3): the same tests,
     evaluated for that leg only; p_WB and rpy_WB (..., 3) broadcast against p_WF."""
     p_BF = feet_in_body(np.asarray(p_WF, float)[..., None, :], p_WB, rpy_WB)[..., 0, :]
-    return leg_ik(p_BF, leg, limits_margin, reach_margin)[1]
+    return reachable_in_body(p_BF, leg, limits_margin, reach_margin)

@@ -64,18 +64,24 @@ def leg_inverse_kinematics(p_HF: np.ndarray, knee_sign: np.ndarray | float):
       (q, ok): joint angles (..., 3) and whether the point is within reach and the
       angles within Table 1's limits.  Out-of-reach points are clipped to full extension.
     """
+    phi, t1, t2, _, in_reach = leg_ik_angles(p_HF, knee_sign)
+    return np.stack([phi, t1, t2], axis=-1), in_reach
+
+
+def leg_ik_angles(p_HF: np.ndarray, knee_sign: np.ndarray | float):
+    """leg_inverse_kinematics as separate arrays, for callers that test each joint:
+    (hip roll, hip pitch, knee, squared hip-to-foot distance, in reach), each (...)."""
     p = np.asarray(p_HF, dtype=float)
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
     phi = np.arctan2(y, -z)
     r = np.hypot(y, z)
     d2 = x * x + r * r
     c2 = (d2 - THIGH_LENGTH**2 - SHANK_LENGTH**2) / (2 * THIGH_LENGTH * SHANK_LENGTH)
-    in_reach = (c2 <= 1.0) & (c2 >= -1.0) & (z < 0)
-    t2 = np.asarray(knee_sign) * np.arccos(np.clip(c2, -1.0, 1.0))
+    in_reach = (np.abs(c2) <= 1.0) & (z < 0)
+    t2 = knee_sign * np.arccos(np.clip(c2, -1.0, 1.0))
     t1 = np.arctan2(-x, r) - np.arctan2(SHANK_LENGTH * np.sin(t2),
                                         THIGH_LENGTH + SHANK_LENGTH * np.cos(t2))
-    q = np.stack([phi, t1, t2], axis=-1)
-    return q, in_reach
+    return phi, t1, t2, d2, in_reach
 
 
 def legs_inverse_kinematics(p_BF: np.ndarray, limits_margin: float = 0.0):

@@ -62,53 +62,96 @@ class HeightMap:
         # The nearest-cell look-up is the hot spot of every decision (tens of thousands of
         # queries).  On a copy of the grid padded with a ring of zeros (the height outside
         # the grid) it needs no mask and no second clip: about twice as fast.
-        ny, nx = self.heights.shape
         padded = np.pad(np.asarray(self.heights, float), 1).ravel()
         padded.setflags(write=False)
         object.__setattr__(self, "_padded", padded)
+        # Max-filtered copies of the grid, made on first use (see _max_filtered).
+        object.__setattr__(self, "_filtered", {})
+
+    def _cells(self, xy: np.ndarray) -> np.ndarray:
+        """Indices (..., 2) (ix, iy) of the cells nearest points xy (..., 2), unclipped."""
+        return np.rint((np.asarray(xy, float) - self.origin) / self.resolution)
+
+    def cell_heights(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """Heights of cells (ix, iy) (integer-valued cell indices, broadcast against each
+        other); 0 outside the grid."""
+        ny, nx = self.heights.shape
+        ix = np.clip(ix, -1, nx).astype(np.intp)
+        iy = np.clip(iy, -1, ny).astype(np.intp)
+        return self._padded[iy * (nx + 2) + (ix + nx + 3)]
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Height at points ``xy`` (..., 2), from the nearest cell (keeps step edges sharp)."""
-        ny, nx = self.heights.shape
-        f = (np.asarray(xy, float) - self.origin) / self.resolution
-        ix = np.clip(np.rint(f[..., 0]), -1, nx).astype(np.intp) + 1
-        iy = np.clip(np.rint(f[..., 1]), -1, ny).astype(np.intp) + 1
-        return self._padded[iy * (nx + 2) + ix]
+        c = self._cells(xy)
+        return self.cell_heights(c[..., 0], c[..., 1])
 
     def patch(self, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
         """Heights on an n x n grid of side ``size`` centred at each of ``center_xy`` (..., 2).
 
-        Returns (..., n, n), rows along y, columns along x.
+        Returns (..., n, n), rows along y, columns along x.  When the patch's sample spacing
+        is a whole number of cells and n is odd (the templates' 1 and 2 cm patches on the
+        1 cm map), the samples are the cell nearest the centre and the cells at whole-cell
+        offsets from it: the patch is aligned with the map's grid, and gathering cells
+        costs a fraction of a look-up per sample.  Otherwise each sample is looked up.
         """
-        pts = np.asarray(center_xy, float)[..., None, None, :] + patch_offsets(size, n)
-        return self.height_at(pts)
+        return self.patches(center_xy, (size,), n)[..., 0, :, :]
+
+    def patches(self, center_xy: np.ndarray, sizes, n: int) -> np.ndarray:
+        """``patch`` at several sizes at once: (..., len(sizes), n, n)."""
+        steps = [size / max(n - 1, 1) / self.resolution for size in sizes]
+        whole = [round(st) for st in steps]
+        aligned = all(k >= 1 and abs(st - k) < 1e-9 for st, k in zip(steps, whole, strict=True))
+        if n % 2 == 1 and aligned:
+            c = self._cells(center_xy)
+            offs = np.outer(whole, np.arange(n) - (n - 1) // 2)  # (sizes, n) in cells
+            return self.cell_heights(c[..., None, None, None, 0] + offs[:, None, :],
+                                     c[..., None, None, None, 1] + offs[:, :, None])
+        center = np.asarray(center_xy, float)[..., None, None, None, :]
+        return self.height_at(center + np.stack([patch_offsets(size, n) for size in sizes]))
+
+    def _max_filtered(self, radius: float) -> "HeightMap":
+        """The map whose every cell holds the highest cell within ``radius`` of it (a disc of
+        cell centres; 0 outside the grid), computed once per radius."""
+        key = round(float(radius), 12)
+        if key not in self._filtered:
+            from scipy import ndimage
+
+            k = max(int(np.ceil(radius / self.resolution)), 0)
+            offs = np.arange(-k, k + 1) * self.resolution
+            OX, OY = np.meshgrid(offs, offs)
+            disc = OX**2 + OY**2 <= radius**2 + 1e-12
+            h = ndimage.maximum_filter(np.asarray(self.heights, float), footprint=disc,
+                                       mode="constant", cval=0.0)
+            h.setflags(write=False)
+            self._filtered[key] = HeightMap(self.origin, self.resolution, h)
+        return self._filtered[key]
 
     def support_height(self, xy: np.ndarray, radius: float) -> np.ndarray:
         """Height a foot sphere of ``radius`` comes to rest at over ``xy`` (..., 2): the
-        highest cell within ``radius`` (a sphere lands on a step's corner before the ground
-        next to it)."""
-        xy = np.asarray(xy, float)
-        k = max(int(np.ceil(radius / self.resolution)), 0)
-        offs = np.arange(-k, k + 1) * self.resolution
-        OX, OY = np.meshgrid(offs, offs)
-        keep = OX**2 + OY**2 <= radius**2 + 1e-12
-        disc = np.stack([OX[keep], OY[keep]], -1)  # (m, 2)
-        return self.height_at(xy[..., None, :] + disc).max(axis=-1)
+        highest cell within ``radius`` of the nearest cell (a sphere lands on a step's
+        corner before the ground next to it)."""
+        return self._max_filtered(radius).height_at(xy)
 
     def max_along_segments(self, a_xy: np.ndarray, b_xy: np.ndarray, half_width: float,
                            samples: int = 16) -> np.ndarray:
         """Highest height within ``half_width`` of each segment a -> b (a, b: (..., 2)):
-        the path itself and its two offsets sideways, ``samples`` points each."""
+        ``samples`` points along the segment on the map max-filtered over ``half_width``
+        (so the whole corridor counts, not only a few lines through it)."""
         a = np.asarray(a_xy, float)
         b = np.asarray(b_xy, float)
-        s = np.linspace(0.0, 1.0, samples)
-        pts = a[..., None, :] + s[:, None] * (b - a)[..., None, :]  # (..., samples, 2)
-        d = b - a
-        n = np.linalg.norm(d, axis=-1, keepdims=True)
-        perp = np.stack([-d[..., 1], d[..., 0]], axis=-1) / np.maximum(n, 1e-9)
-        off = perp[..., None, :] * half_width
-        allpts = np.stack([pts, pts - off, pts + off], -3)  # (..., 3, samples, 2)
-        return self.height_at(allpts).max(axis=(-2, -1))
+        s = _fractions(samples)
+        pts = a[..., None, :] + s * (b - a)[..., None, :]  # (..., samples, 2)
+        return self._max_filtered(half_width).height_at(pts).max(-1)
+
+
+_FRACTIONS: dict[int, np.ndarray] = {}
+
+
+def _fractions(samples: int) -> np.ndarray:
+    """(samples, 1) evenly spaced fractions 0 ... 1 along a segment, cached."""
+    if samples not in _FRACTIONS:
+        _FRACTIONS[samples] = np.linspace(0.0, 1.0, samples)[:, None]
+    return _FRACTIONS[samples]
 
 
 @dataclass
