@@ -64,3 +64,23 @@ def test_ik_reports_failure_for_unreachable_target(solver):
     p_WF[0] = [0.4, 0.3, 0.0]  # 30 cm from the LF hip
     _, ok = solver.solve(p_WB, np.zeros(3), p_WF)
     assert not ok, "a target 30 cm away cannot be reached by a 13 cm leg"
+
+
+def test_nlopt_and_snopt_agree_and_both_reject_an_unreachable_foot(solver):
+    # The default solver (NLopt) and SNOPT return the same angles on reachable targets,
+    # and both report failure on a foot 30 cm below its hip (beyond the 13 cm leg).
+    snopt = FootIKSolver(solver="snopt")
+    rng = np.random.default_rng(2)
+    p_WB = np.array([0.0, 0.0, 0.105])
+    for _ in range(5):
+        rpy = rng.uniform(-0.05, 0.05, 3)
+        p_WF = np.c_[p_BH[:, :2] + rng.uniform(-0.02, 0.02, (4, 2)), np.zeros(4)]
+        q_n, ok_n = solver.solve(p_WB, rpy, p_WF)
+        q_s, ok_s = snopt.solve(p_WB, rpy, p_WF)
+        assert ok_n and ok_s, "a solver failed on a reachable stance"
+        assert np.abs(q_n - q_s).max() < 1e-4, "NLopt and SNOPT disagree on a reachable target"
+    far = np.c_[p_BH[:, :2], np.full(4, -0.2)]
+    assert not solver.solve(p_WB, np.zeros(3), far)[1], "NLopt claims an unreachable foot"
+    assert not snopt.solve(p_WB, np.zeros(3), far)[1], "SNOPT claims an unreachable foot"
+    with pytest.raises(ValueError, match="IK solver"):
+        FootIKSolver(solver="ipopt-typo")

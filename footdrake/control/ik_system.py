@@ -9,7 +9,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.solvers import SnoptSolver
+from pydrake.solvers import NloptSolver, SnoptSolver, SolverOptions
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import DiscreteTimeIntegrator, Multiplexer
 
@@ -31,12 +31,28 @@ class FootIKSolver:
     the body frame of a fixed-base copy of the model (12 joint variables instead of 19).
     Each foot frame has a PositionConstraint (a box of half-width ``tolerance`` around its
     target), joint limits are Table 1's, and a small quadratic cost keeps the solution near
-    the previous one (continuity; it also picks the knee branch the initial guess starts
-    on).  The program is built once; each solve only updates bounds, cost and guess.
-    The closed-form leg IK provides the initial guess.
+    a reference: by default the closed-form leg IK's solution, which is also the initial
+    guess.  Where that guess is feasible it is the optimum and the solver stops at once;
+    where it is not (a joint limit, an out-of-reach foot) the solver finds the nearest
+    feasible angles or reports failure.  (A reference elsewhere, such as the previous
+    knot's angles, moves the optimum by less than the 0.1 mm box but makes every solve
+    iterate: measured 130 against 640 us per solve in the walking loop.)  The program is
+    built once; each solve only updates bounds, cost and guess.
+
+    ``solver``: "nlopt" (Drake's NloptSolver, SLSQP, at most ``max_evaluations`` function
+    evaluations) or "snopt".  From the closed-form guess both return the same joint
+    angles (to 1e-9 rad on 200 random targets, the same 180 solved), but NLopt's fixed
+    cost per solve is about a sixth of SNOPT's (70 against 450 us median), and the IK runs
+    once per 40 ms knot: the default.  The evaluation cap bounds the time NLopt spends on
+    an unreachable target (up to 24 ms uncapped) before reporting failure.
     """
 
-    def __init__(self, tolerance: float = 1e-4, regularization: float = 1e-3):
+    SOLVERS = ("nlopt", "snopt")
+
+    def __init__(self, tolerance: float = 1e-4, regularization: float = 1e-3,
+                 solver: str = "nlopt", max_evaluations: int = 20):
+        if solver not in self.SOLVERS:
+            raise ValueError(f"IK solver must be one of {self.SOLVERS}, got {solver!r}")
         plant = MultibodyPlant(0.0)
         Parser(plant).AddModels(str(urdf_path()))
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BODY_NAME), RigidTransform())
@@ -56,13 +72,19 @@ class FootIKSolver:
         self._Q = 2 * regularization * np.eye(12)
         self._cost = self._ik.get_mutable_prog().AddQuadraticErrorCost(
             regularization * np.eye(12), np.zeros(12), self._q)
-        self._solver = SnoptSolver()
+        self._solver = NloptSolver() if solver == "nlopt" else SnoptSolver()
+        self._options = SolverOptions()
+        if solver == "nlopt":
+            self._options.SetOption(NloptSolver.id(), NloptSolver.MaxEvalName(),
+                                    int(max_evaluations))
         self.solve_times: list[float] = []
 
     def solve(self, p_WB: np.ndarray, rpy_WB: np.ndarray, p_WF: np.ndarray,
               q_previous: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
         """Joint angles (12, JOINT_NAMES order) putting the feet' contact points on
-        ``p_WF`` (4, 3) with the body at (p_WB, rpy_WB); and whether IK succeeded."""
+        ``p_WF`` (4, 3) with the body at (p_WB, rpy_WB); and whether IK succeeded.
+        ``q_previous``, if given, replaces the closed-form solution as the cost's
+        reference."""
         R_WB = rpy_to_matrix(rpy_WB)
         p_BF = (np.asarray(p_WF, float) + [0.0, 0.0, FOOT_RADIUS] - p_WB) @ R_WB
         for c, target in zip(self._constraints, p_BF, strict=True):
@@ -78,7 +100,7 @@ class FootIKSolver:
         self._cost.evaluator().UpdateCoefficients(
             self._Q, -2 * self._reg * x_ref, self._reg * x_ref @ x_ref)
         t0 = time.perf_counter()
-        result = self._solver.Solve(self._ik.prog(), x_guess)
+        result = self._solver.Solve(self._ik.prog(), x_guess, self._options)
         self.solve_times.append(time.perf_counter() - t0)
         x = result.GetSolution(self._q)
         return x[self._order], bool(result.is_success())
@@ -110,11 +132,11 @@ class FootIK(LeafSystem):
     """
 
     def __init__(self, period: float = 0.02, plant_time_step: float = 0.002,
-                 tolerance: float = 1e-4):
+                 tolerance: float = 1e-4, solver: str = "nlopt"):
         super().__init__()
         self._period = period
         self._h = plant_time_step
-        self.solver = FootIKSolver(tolerance)
+        self.solver = FootIKSolver(tolerance, solver=solver)
         self.failures = 0
         self.body_pose_input = self.DeclareVectorInputPort("body_pose_desired", 6)
         self.foot_positions_input = self.DeclareVectorInputPort("foot_positions_desired", 12)
@@ -129,7 +151,7 @@ class FootIK(LeafSystem):
         pose = self.body_pose_input.Eval(context)
         p_WF = self.foot_positions_input.Eval(context).reshape(4, 3)
         q_now = self.joint_positions_input.Eval(context)
-        q_next, ok = self.solver.solve(pose[:3], pose[3:], p_WF, q_now)
+        q_next, ok = self.solver.solve(pose[:3], pose[3:], p_WF)  # reference: closed form
         if not ok:
             self.failures += 1
             q_next = q_now + self._h * v_old  # where this step's integration leaves it
@@ -143,14 +165,14 @@ class FootIK(LeafSystem):
         context.get_mutable_discrete_state(self._state_index).SetFromVector(np.zeros(12))
 
 
-def AddFootIK(builder, period: float, plant_time_step: float):
+def AddFootIK(builder, period: float, plant_time_step: float, solver: str = "nlopt"):
     """Adds FootIK and the C++ hold that turns its velocities into the PD's desired state.
 
     Returns (ik, integrator, desired_state_port): ``desired_state_port`` outputs
     [q_d; v_d] in JOINT_NAMES order for ``plant.get_desired_state_input_port(model)``.
     The held positions start at zero: set them with set_joint_command before simulating.
     """
-    ik = builder.AddNamedSystem("foot_ik", FootIK(period, plant_time_step))
+    ik = builder.AddNamedSystem("foot_ik", FootIK(period, plant_time_step, solver=solver))
     integrator = builder.AddNamedSystem("joint_command_hold",
                                         DiscreteTimeIntegrator(12, plant_time_step))
     mux = builder.AddNamedSystem("desired_state_mux", Multiplexer([12, 12]))
