@@ -128,27 +128,29 @@ def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
     return out
 
 
-def ik_timings(samples: int) -> tuple[dict, dict]:
-    """Median Drake IK solve [ms] on random reachable targets, and the closed-form IK [us]."""
+def ik_timings(samples: int) -> tuple[dict, dict, dict]:
+    """Median Drake IK solve [ms] on random reachable targets, called as FootIK calls it,
+    with the default solver (NLopt) and with SNOPT; and the closed-form IK [us]."""
     from footdrake.control.ik_system import FootIKSolver
     from footdrake.robot.model import FOOT_RADIUS, legs_inverse_kinematics, p_BH
 
     rng = np.random.default_rng(0)
-    solver = FootIKSolver()
     p_WB = np.array([0.0, 0.0, 0.105])
     targets = []
     while len(targets) < samples:
         p = np.c_[p_BH[:, :2] + rng.uniform(-0.03, 0.03, (4, 2)), rng.uniform(0, 0.02, 4)]
         if legs_inverse_kinematics(p + [0, 0, FOOT_RADIUS] - p_WB, 0.05)[1].all():
             targets.append(p)
-    q = None
+    default, snopt = FootIKSolver(), FootIKSolver(solver="snopt")
     cf = []
     for p in targets:
-        q, _ = solver.solve(p_WB, np.zeros(3), p, q)
+        default.solve(p_WB, np.zeros(3), p)
+        snopt.solve(p_WB, np.zeros(3), p)
         t0 = time.perf_counter()
         legs_inverse_kinematics(p + [0, 0, FOOT_RADIUS] - p_WB)
         cf.append(time.perf_counter() - t0)
-    return _stats(np.array(solver.solve_times) * 1e3), _stats(np.array(cf) * 1e6)
+    return (_stats(np.array(default.solve_times) * 1e3),
+            _stats(np.array(snopt.solve_times) * 1e3), _stats(np.array(cf) * 1e6))
 
 
 def training_timings(demos_path, repeats: int,
@@ -204,7 +206,7 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
             f"closed loop {closed[-1]:.1f}x real time")
     n_candidates = CandidateConfig().count
     by_n = decision_latency_by_candidates(model, cfg.candidate_grids, cfg.repeats)
-    ik_ms, cf_us = ik_timings(cfg.ik_samples)
+    ik_ms, ik_snopt_ms, cf_us = ik_timings(cfg.ik_samples)
     train_s, qp1, qp10, qp_size = training_timings(demos, cfg.repeats, cfg.qp_scale_up)
     jobs1 = [eval_throughput(cfg.eval_runs, cfg.eval_sim_time, 1) for _ in range(1)]
     jobs2 = [eval_throughput(cfg.eval_runs, cfg.eval_sim_time, 2) for _ in range(1)]
@@ -217,6 +219,7 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
         "decision_latency_ms": _stats(np.array(lat) * 1e3),
         "decision_latency_ms_by_candidates": {str(k): v for k, v in by_n.items()},
         "ik_solve_ms": ik_ms,
+        "ik_solve_ms_snopt": ik_snopt_ms,
         "ik_solve_ms_in_walk": _stats(np.array(iks) * 1e3),
         "closed_form_ik_us": cf_us,
         "qp_solve_ms": qp1,
@@ -255,7 +258,8 @@ def format_table(result: dict) -> str:
                  d["decision_latency_ms"], "ms")]
     for n, s in d["decision_latency_ms_by_candidates"].items():
         lines.append(row(f"  decision latency, {n} candidates", s, "ms"))
-    lines += [row("Drake IK solve", d["ik_solve_ms"], "ms"),
+    lines += [row("Drake IK solve (NLopt, the default)", d["ik_solve_ms"], "ms"),
+              row("Drake IK solve (SNOPT)", d["ik_solve_ms_snopt"], "ms"),
               row("Drake IK solve inside the walk", d["ik_solve_ms_in_walk"], "ms"),
               row("closed-form leg IK (reference)", d["closed_form_ik_us"], "us"),
               row(f"eq. 7 QP, {d['qp_size']['default']['variables']} vars x "

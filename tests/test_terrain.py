@@ -418,3 +418,48 @@ def test_deepcopy_of_document_is_not_mutated():
     t = terrain_from_dict(d, "mem")
     t.extras[EXTRAS_HEIGHTMAP]["resolution"] = 7
     assert d == before, "parsing must neither change nor alias the caller's document"
+
+
+# ----------------------------------------------------------------------------- height map queries
+
+def _random_map(seed=0):
+    from footdrake.terrain.heightmap import HeightMap
+
+    rng = np.random.default_rng(seed)
+    return HeightMap(np.array([-0.3, -0.2]), 0.01, rng.uniform(0.0, 0.05, (40, 60))), rng
+
+
+def test_grid_aligned_patches_equal_per_sample_lookups():
+    # Away from cell-boundary ties, the aligned gather (1 and 2 cm spacing on the 1 cm map)
+    # and the per-sample look-up give the same heights, also where the patch leaves the map
+    # (zeros outside); a spacing that is not whole cells falls back to look-ups.
+    from footdrake.terrain.heightmap import patch_offsets
+
+    hm, rng = _random_map()
+    centers = rng.uniform([-0.35, -0.25], [0.35, 0.25], (50, 2))
+    for size in (0.06, 0.12, 0.05):
+        want = hm.height_at(centers[:, None, None, :] + patch_offsets(size, 7))
+        assert np.array_equal(hm.patch(centers, size, 7), want), f"{size} m patch differs"
+    both = hm.patches(centers, (0.06, 0.12), 7)
+    assert both.shape == (50, 2, 7, 7)
+    assert np.array_equal(both[:, 1], hm.patch(centers, 0.12, 7)), "multi-size patch differs"
+
+
+def test_support_height_and_swing_corridor_are_max_filters():
+    hm, rng = _random_map(1)
+    ny, nx = hm.heights.shape
+    X, Y = np.meshgrid(hm.origin[0] + 0.01 * np.arange(nx), hm.origin[1] + 0.01 * np.arange(ny))
+    cells = np.stack([X.ravel(), Y.ravel()], -1)
+    h = hm.heights.ravel()
+    for p in rng.uniform([-0.25, -0.15], [0.25, 0.15], (20, 2)):
+        c = hm.origin + 0.01 * np.rint((p - hm.origin) / 0.01)  # the nearest cell's centre
+        near = np.linalg.norm(cells - c, axis=-1) <= 0.01 + 1e-9
+        assert hm.support_height(p, 0.01) == pytest.approx(h[near].max()), \
+            "support height is not the highest cell within the foot radius"
+    a, b = np.array([-0.1, 0.0]), np.array([0.1, 0.05])
+    top = hm.max_along_segments(a, b, 0.02)
+    s = np.linspace(0, 1, 16)[:, None]
+    samples = hm.origin + 0.01 * np.rint((a + s * (b - a) - hm.origin) / 0.01)
+    d = np.linalg.norm(cells[:, None, :] - samples[None], axis=-1).min(-1)
+    assert top == pytest.approx(h[d <= 0.02 + 1e-9].max()), \
+        "the swing corridor is not the highest cell within 2 cm of the sampled path"
