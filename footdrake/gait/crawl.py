@@ -166,21 +166,22 @@ def body_height_and_tilt(p_WF: np.ndarray, yaw, cfg: CrawlConfig):
 
     Returns (z (...,), rpy_WB (..., 3)).
     """
-    p_WF = np.asarray(p_WF, float)
-    h = p_WF[..., 2]
-    z = h.mean(axis=-1) + cfg.body_height
-    front = 0.5 * (h[..., 0] + h[..., 1])
-    hind = 0.5 * (h[..., 2] + h[..., 3])
-    left = 0.5 * (h[..., 0] + h[..., 2])
-    right = 0.5 * (h[..., 1] + h[..., 3])
-    length = 2 * p_BH[0, 0]
-    width = 2 * cfg.stance_width
+    h = np.asarray(p_WF, float)[..., 2]
+    # One product gives the mean height and the front-hind and left-right differences.
+    m = h @ _HEIGHT_MIX
+    z = m[..., 0] + cfg.body_height
     rpy = np.empty(z.shape + (3,))
-    rpy[..., 0] = np.arctan2(left - right, width)
-    rpy[..., 1] = -np.arctan2(front - hind, length)
+    rpy[..., 0] = np.arctan2(m[..., 2], 2 * cfg.stance_width)
+    rpy[..., 1] = np.arctan2(m[..., 1], 2 * p_BH[0, 0])
     np.clip(rpy[..., :2], -cfg.max_body_tilt, cfg.max_body_tilt, out=rpy[..., :2])
     rpy[..., 2] = yaw
     return z, rpy
+
+
+# Columns: mean of the four heights; hind minus front (pitch is positive nose down, so the
+# pitch angle is arctan(-(front - hind) / length)); left minus right.  Legs LF RF LH RH.
+_HEIGHT_MIX = np.array([[0.25, -0.5, 0.5], [0.25, -0.5, -0.5], [0.25, 0.5, 0.5],
+                        [0.25, 0.5, -0.5]])
 
 
 def body_pose_for_step(p_WF: np.ndarray, swing_leg, yaw, cfg: CrawlConfig):

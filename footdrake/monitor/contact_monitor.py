@@ -109,8 +109,8 @@ class ContactMonitor(LeafSystem):
         tilted = max(abs(roll), abs(pitch)) > self._max_tilt
         x = update_monitor_vector(context.get_discrete_state(self._state_index).get_value(),
                                   context.get_time(), forces,
-                                  self.contact_allowed_input.Eval(context) > 0.5, tilted,
-                                  self._cfg)
+                                  lambda: self.contact_allowed_input.Eval(context) > 0.5,
+                                  tilted, self._cfg)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
 
     def CalcMetrics(self, context, output):

@@ -111,6 +111,9 @@ def update_monitor_vector(x, t: float, forces, contact_allowed, tilted: bool,
 
     Plain Python over the 13 channels: for arrays this small it is several times faster
     than numpy, and the ContactMonitor runs it at 100 Hz inside the simulation loop.
+    ``contact_allowed`` is indexed (by foot) only when a foot's contact starts, so it may
+    also be a callable returning the (4,) flags, called at most once: the ContactMonitor
+    passes its input port's evaluation that way and skips it on most updates.
     """
     n = len(CHANNELS)
     x = list(x)
@@ -130,6 +133,8 @@ def update_monitor_vector(x, t: float, forces, contact_allowed, tilted: bool,
         # The change has lasted the debounce time: flip the channel.
         x[ch] = 0.0 if is_on else 1.0
         x[n + ch] = math.nan
+        if not is_on and ch >= FOOT_CHANNELS[0] and callable(contact_allowed):
+            contact_allowed = contact_allowed()
         if not is_on and (ch < FOOT_CHANNELS[0] or not contact_allowed[ch - FOOT_CHANNELS[0]]):
             collisions += 1
             x[2 * n + 3 + ch] += 1

@@ -101,19 +101,20 @@ def swing_body_pose(state: RobotState, p_WF_new: np.ndarray, crawl: CrawlConfig)
     """
     feet = np.repeat(state.p_WF[None], len(p_WF_new), axis=0)
     feet[:, state.swing_leg] = p_WF_new
-    return _swing_body_pose(state, feet, crawl)
+    return _swing_body_pose(state, feet, crawl)[:2]
 
 
 def _swing_body_pose(state: RobotState, feet: np.ndarray, crawl: CrawlConfig,
                      z_rpy: tuple[np.ndarray, np.ndarray] | None = None):
     """swing_body_pose given the feet after each step, (n, 4, 3); ``z_rpy``, if given, is
-    body_height_and_tilt of those feet at the state's heading, already computed."""
+    body_height_and_tilt of those feet at the state's heading, already computed.  Also
+    returns which candidates step down (their swing pose is that of the next state)."""
     z, rpy = z_rpy if z_rpy is not None else body_height_and_tilt(feet, state.rpy_WB[2], crawl)
     p = np.repeat(state.p_WB[None], len(feet), axis=0)
     down = z <= state.p_WB[2]
     p[down, 2] = z[down]
     rpy[~down] = state.rpy_WB
-    return p, rpy
+    return p, rpy, down
 
 
 def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig,
@@ -129,13 +130,15 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     nxt = transition(state, p, crawl)
     # The next body pose's height and attitude are those of the same feet at the same
     # heading (transition, body_pose_for_step): the swing pose starts from them.
-    p_sw, rpy_sw = _swing_body_pose(state, nxt.p_WF, crawl, (nxt.p_WB[:, 2], nxt.rpy_WB.copy()))
+    p_sw, rpy_sw, down = _swing_body_pose(state, nxt.p_WF, crawl,
+                                          (nxt.p_WB[:, 2], nxt.rpy_WB.copy()))
     # Reachable during the swing: from the swing's body pose the leg reaches its lift-off
     # point and the new foothold; and after it: every foot from the next body pose.  One
     # closed-form IK call (robot.kinematics.reachable_in_body, its planning margins) for the
     # six feet per candidate.
     lift = np.broadcast_to(state.p_WF[leg], p.shape)
-    p_B_swing = points_in_body(np.stack([lift, p], 1), p_sw, rpy_to_matrix(rpy_sw))  # (n, 2, 3)
+    R_sw = np.where(down[:, None, None], nxt.R_WB, rpy_to_matrix(state.rpy_WB))
+    p_B_swing = points_in_body(np.stack([lift, p], 1), p_sw, R_sw)  # (n, 2, 3)
     p_B_next = points_in_body(nxt.p_WF, nxt.p_WB, nxt.R_WB)  # (n, 4, 3)
     legs = np.array([leg, leg, 0, 1, 2, 3])
     ok = reachable_in_body(np.concatenate([p_B_swing, p_B_next], 1), legs).all(-1)

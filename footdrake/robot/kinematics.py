@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from footdrake.robot.model import (
@@ -19,6 +21,12 @@ from footdrake.robot.model import (
 def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation R_WB = Rz(yaw) Ry(pitch) Rx(roll), Drake's RollPitchYaw order."""
     rpy = np.asarray(rpy, float)
+    if rpy.ndim == 1:
+        # One pose: plain floats, no per-element numpy calls.
+        (cr, sr), (cp, sp), (cy, sy) = ((math.cos(a), math.sin(a)) for a in rpy)
+        return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                         [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                         [-sp, cp * sr, cp * cr]])
     r, p, y = rpy[..., 0], rpy[..., 1], rpy[..., 2]
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     R = np.empty(rpy.shape[:-1] + (3, 3))
@@ -75,18 +83,15 @@ def leg_ik(p_BF: np.ndarray, leg, limits_margin: float = 0.05, reach_margin: flo
 
 def reachable_in_body(p_BF: np.ndarray, leg, limits_margin: float = 0.05,
                       reach_margin: float = 0.005) -> np.ndarray:
-    """leg_ik's reachable flag alone, without assembling the joint angles: the planner asks
-    it for hundreds of points per decision, and testing each joint's array separately
-    takes about half the numpy passes."""
+    """leg_ik's reachable flag alone, for the planner's batches (hundreds of points per
+    decision): the distance tests reuse the IK's squared distance instead of a norm."""
     p_HF = p_BF - p_BH[leg]
     lim = JOINT_LIMITS[leg]
-    lo = lim[..., 0] + limits_margin
-    hi = lim[..., 1] - limits_margin
     phi, t1, t2, d2, ok = leg_ik_angles(p_HF, KNEE_SIGN[leg])
+    q = np.stack([phi, t1, t2], -1)
+    inside = ((q >= lim[..., 0] + limits_margin) & (q <= lim[..., 1] - limits_margin)).all(-1)
     reach = THIGH_LENGTH + SHANK_LENGTH - reach_margin
-    return (ok & (phi >= lo[..., 0]) & (phi <= hi[..., 0]) & (t1 >= lo[..., 1])
-            & (t1 <= hi[..., 1]) & (t2 >= lo[..., 2]) & (t2 <= hi[..., 2])
-            & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04))
+    return ok & inside & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04)
 
 
 def feet_reachable(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray,

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
+from threadpoolctl import threadpool_limits
 
 from footdrake.monitor.events import CHANNELS
 from footdrake.planning.registry import make_policy
@@ -102,7 +103,18 @@ def run_walk(config: WalkConfig) -> dict:
 
 
 def simulate_walk(config: WalkConfig) -> WalkOutcome:
-    """Walks one terrain with one policy (see run_walk), keeping diagnostics."""
+    """Walks one terrain with one policy (see run_walk), keeping diagnostics.
+
+    The walk runs on one core: BLAS is limited to one thread for its duration.  The
+    planner's matrix products are small, and OpenBLAS's worker threads would otherwise
+    spin on the second core after each one (measured: twice the CPU time for the same wall
+    time), competing with a parallel evaluation's other worker.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _simulate_walk(config)
+
+
+def _simulate_walk(config: WalkConfig) -> WalkOutcome:
     terrain = resolve_terrain(config.terrain)
     sim = config.sim
     policy = make_policy(config.policy, terrain=terrain, model_path=config.model, sim=sim)
