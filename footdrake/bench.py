@@ -26,7 +26,9 @@ class BenchConfig:
     terrain: str = "terrain1"
     walk_time: float = 20.0
     """Simulated seconds per closed-loop walk (and per bare-plant run)."""
-    repeats: int = 3
+    repeats: int = 5
+    """Closed-loop and bare-plant runs, alternated; the machine is shared and noisy, so
+    the figures are medians."""
     candidate_grids: tuple[int, ...] = (5, 7, 10, 15)
     """Square candidate grids for the latency-vs-candidates curve (25 ... 225)."""
     eval_runs: int = 8
