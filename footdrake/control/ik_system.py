@@ -41,10 +41,10 @@ class FootIKSolver:
 
     ``solver``: "nlopt" (Drake's NloptSolver, SLSQP, at most ``max_evaluations`` function
     evaluations) or "snopt".  From the closed-form guess both return the same joint
-    angles (to 1e-9 rad on 200 random targets, the same 180 solved), but NLopt's fixed
-    cost per solve is about a sixth of SNOPT's (70 against 450 us median), and the IK runs
-    once per 40 ms knot: the default.  The evaluation cap bounds the time NLopt spends on
-    an unreachable target (up to 24 ms uncapped) before reporting failure.
+    angles (identical on 200 random targets, the same 180 solved), but NLopt's fixed cost
+    per solve is about a third of SNOPT's (footdrake bench: 0.09 against 0.29 ms median),
+    and the IK runs once per 40 ms knot: the default.  The evaluation cap bounds the time
+    NLopt spends on an unreachable target (up to 24 ms uncapped) before reporting failure.
     """
 
     SOLVERS = ("nlopt", "snopt")

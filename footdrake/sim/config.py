@@ -47,7 +47,7 @@ class SimConfig:
     """IK knot spacing [s]; the crawl's phase durations are multiples of it."""
     ik_solver: str = "nlopt"
     """The Drake solver behind FootIK's InverseKinematics: "nlopt" or "snopt" (same
-    solutions, NLopt about 6x cheaper per solve; see control/ik_system.FootIKSolver)."""
+    solutions, NLopt about 3x cheaper per solve; see control/ik_system.FootIKSolver)."""
     settle_time: float = 0.32
     """Standing time before the first step and after a re-placement [s]."""
     check_period: float = 0.1
