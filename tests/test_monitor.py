@@ -180,3 +180,27 @@ def test_tipped_over_robot_is_one_fall():
 @pytest.mark.parametrize("channel", ["body", "LF_thigh", "RH_shank", "LH_foot"])
 def test_channels_cover_every_robot_collision_geometry(channel):
     assert channel in CHANNELS
+
+
+def test_contact_flags_are_read_only_when_a_foot_contact_starts():
+    # The ContactMonitor passes the gait's contact flags as a callable: the debouncer must
+    # call it when (and only when) a foot's contact is confirmed, and use its answer.
+    from footdrake.monitor.events import update_monitor_vector
+
+    calls = []
+
+    def flags():
+        calls.append(1)
+        return np.full(4, False)  # a swing foot: its touchdown is a collision
+
+    x = MonitorState.initial().to_vector()
+    f = np.zeros(len(CHANNELS))
+    for t in np.arange(0.0, 0.05, CFG.period):
+        x = update_monitor_vector(x, t, f, flags, False, CFG)
+    assert not calls, "flags were read though no contact started"
+    f[FOOT] = 5.0
+    for t in np.arange(0.05, 0.1, CFG.period):
+        x = update_monitor_vector(x, t, f, flags, False, CFG)
+    assert len(calls) == 1, f"flags read {len(calls)} times for one touchdown"
+    assert MonitorState.from_vector(np.asarray(x)).collisions == 1, \
+        "a touchdown where contact is not allowed is a collision"

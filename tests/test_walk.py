@@ -83,3 +83,23 @@ def test_walk_cli_rejects_bad_options(run_cli):
     assert p.returncode == 2 and p.stderr.count("\n") == 1
     p = run_cli("walk", "--max-sim-time", "-3")
     assert p.returncode == 2 and "--max-sim-time" in p.stderr
+
+
+def test_a_walk_runs_blas_on_one_thread(monkeypatch):
+    # The planner's products must not wake OpenBLAS's worker threads (they spin on the
+    # second core): inside a walk every BLAS library is limited to one thread.
+    from threadpoolctl import threadpool_info
+
+    import footdrake.sim.walk as walk_module
+    from footdrake.planning.policy import NominalPolicy
+
+    seen = []
+
+    class Recording(NominalPolicy):
+        def choose(self, *args):
+            seen.extend(i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas")
+            return super().choose(*args)
+
+    monkeypatch.setattr(walk_module, "make_policy", lambda *a, **k: Recording())
+    simulate_walk(WalkConfig(terrain="flat", policy="nominal", seed=0, max_sim_time=1.5))
+    assert seen and max(seen) == 1, f"BLAS threads during the walk's decisions: {seen}"
