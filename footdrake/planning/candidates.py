@@ -8,7 +8,7 @@ import numpy as np
 from footdrake.gait.crawl import CrawlConfig, body_height_and_tilt, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
-from footdrake.robot.kinematics import points_in_body, reachable_in_body, rpy_to_matrix
+from footdrake.robot.kinematics import leg_ik, points_in_body, rpy_to_matrix
 from footdrake.robot.model import FOOT_RADIUS
 from footdrake.terrain.heightmap import HeightMap
 
@@ -134,14 +134,14 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
                                           (nxt.p_WB[:, 2], nxt.rpy_WB.copy()))
     # Reachable during the swing: from the swing's body pose the leg reaches its lift-off
     # point and the new foothold; and after it: every foot from the next body pose.  One
-    # closed-form IK call (robot.kinematics.reachable_in_body, its planning margins) for the
+    # closed-form IK call (robot.kinematics.leg_ik, its planning margins) for the
     # six feet per candidate.
     lift = np.broadcast_to(state.p_WF[leg], p.shape)
     R_sw = np.where(down[:, None, None], nxt.R_WB, rpy_to_matrix(state.rpy_WB))
     p_B_swing = points_in_body(np.stack([lift, p], 1), p_sw, R_sw)  # (n, 2, 3)
     p_B_next = points_in_body(nxt.p_WF, nxt.p_WB, nxt.R_WB)  # (n, 4, 3)
     legs = np.array([leg, leg, 0, 1, 2, 3])
-    ok = reachable_in_body(np.concatenate([p_B_swing, p_B_next], 1), legs).all(-1)
+    ok = leg_ik(np.concatenate([p_B_swing, p_B_next], 1), legs)[1].all(-1)
     return Candidates(p_WF=p, reachable=ok, nominal_index=config.nominal_index,
                       next_states=nxt, swing_p_WB=p_sw, swing_rpy_WB=rpy_sw,
                       grid_x=config.grid_x)

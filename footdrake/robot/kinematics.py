@@ -13,7 +13,6 @@ from footdrake.robot.model import (
     SHANK_LENGTH,
     THIGH_LENGTH,
     leg_ik_angles,
-    leg_inverse_kinematics,
     p_BH,
 )
 
@@ -55,51 +54,40 @@ def feet_in_body(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.n
     return points_in_body(p_WF, p_WB, rpy_to_matrix(rpy_WB))
 
 
-def reach_ok(p_HF: np.ndarray, q: np.ndarray, ok: np.ndarray, limits: np.ndarray,
+def reach_ok(q: np.ndarray, d2: np.ndarray, ok: np.ndarray, limits: np.ndarray,
              limits_margin: float, reach_margin: float) -> np.ndarray:
-    """IK succeeded, joints inside Table 1's limits by a margin, the leg neither beyond full
-    extension (less a margin) nor folded closer than 4 cm to its hip."""
-    ok = ok & np.all((q >= limits[..., 0] + limits_margin) & (q <= limits[..., 1] - limits_margin),
-                     axis=-1)
-    dist = np.linalg.norm(p_HF, axis=-1)
-    return ok & (dist <= THIGH_LENGTH + SHANK_LENGTH - reach_margin) & (dist >= 0.04)
+    """IK succeeded (``ok``), joints ``q`` (..., 3) inside Table 1's ``limits`` by a margin,
+    and the leg neither beyond full extension (less a margin) nor folded closer than 4 cm
+    to its hip (``d2``: the squared hip-to-foot distance)."""
+    inside = ((q >= limits[..., 0] + limits_margin)
+              & (q <= limits[..., 1] - limits_margin)).all(-1)
+    reach = THIGH_LENGTH + SHANK_LENGTH - reach_margin
+    return ok & inside & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04)
 
 
 def legs_ik(p_BF: np.ndarray, limits_margin: float = 0.05, reach_margin: float = 0.005):
     """Closed-form IK of all four legs for foot centres p_BF (..., 4, 3) in the body frame:
     (q (..., 4, 3), reachable (..., 4)) with reach_ok's margins."""
-    p_HF = p_BF - p_BH
-    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN)
-    return q, reach_ok(p_HF, q, ok, JOINT_LIMITS, limits_margin, reach_margin)
+    return leg_ik(p_BF, _ALL_LEGS, limits_margin, reach_margin)
+
+
+_ALL_LEGS = np.arange(4)
 
 
 def leg_ik(p_BF: np.ndarray, leg, limits_margin: float = 0.05, reach_margin: float = 0.005):
     """Closed-form IK of one leg per element: foot centres p_BF (..., 3), leg indices
-    (broadcast): (q (..., 3), reachable (...))."""
-    p_HF = p_BF - p_BH[leg]
-    q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN[leg])
-    return q, reach_ok(p_HF, q, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
-
-
-def reachable_in_body(p_BF: np.ndarray, leg, limits_margin: float = 0.05,
-                      reach_margin: float = 0.005) -> np.ndarray:
-    """leg_ik's reachable flag alone, for the planner's batches (hundreds of points per
-    decision): the distance tests reuse the IK's squared distance instead of a norm."""
-    p_HF = p_BF - p_BH[leg]
-    lim = JOINT_LIMITS[leg]
-    phi, t1, t2, d2, ok = leg_ik_angles(p_HF, KNEE_SIGN[leg])
+    (broadcast): (q (..., 3), reachable (...)).  The planner calls it for hundreds of points
+    per decision, in one batch."""
+    phi, t1, t2, d2, ok = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
     q = np.stack([phi, t1, t2], -1)
-    inside = ((q >= lim[..., 0] + limits_margin) & (q <= lim[..., 1] - limits_margin)).all(-1)
-    reach = THIGH_LENGTH + SHANK_LENGTH - reach_margin
-    return ok & inside & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04)
+    return q, reach_ok(q, d2, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
 
 
 def feet_reachable(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray,
                    limits_margin: float = 0.05, reach_margin: float = 0.005) -> np.ndarray:
     """(..., 4) whether each foothold is reachable from the body pose, with margins on the
     joint limits [rad] and on full leg extension [m]."""
-    return reachable_in_body(feet_in_body(p_WF, p_WB, rpy_WB), np.arange(4), limits_margin,
-                             reach_margin)
+    return legs_ik(feet_in_body(p_WF, p_WB, rpy_WB), limits_margin, reach_margin)[1]
 
 
 def foot_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndarray,
@@ -107,4 +95,4 @@ def foot_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndar
     """feet_reachable for one ``leg``'s foot at contact points p_WF (..., 3): the same tests,
     evaluated for that leg only; p_WB and rpy_WB (..., 3) broadcast against p_WF."""
     p_BF = feet_in_body(np.asarray(p_WF, float)[..., None, :], p_WB, rpy_WB)[..., 0, :]
-    return reachable_in_body(p_BF, leg, limits_margin, reach_margin)
+    return leg_ik(p_BF, leg, limits_margin, reach_margin)[1]
