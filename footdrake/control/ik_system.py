@@ -79,26 +79,21 @@ class FootIKSolver:
                                     int(max_evaluations))
         self.solve_times: list[float] = []
 
-    def solve(self, p_WB: np.ndarray, rpy_WB: np.ndarray, p_WF: np.ndarray,
-              q_previous: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
+    def solve(self, p_WB: np.ndarray, rpy_WB: np.ndarray,
+              p_WF: np.ndarray) -> tuple[np.ndarray, bool]:
         """Joint angles (12, JOINT_NAMES order) putting the feet' contact points on
-        ``p_WF`` (4, 3) with the body at (p_WB, rpy_WB); and whether IK succeeded.
-        ``q_previous``, if given, replaces the closed-form solution as the cost's
-        reference."""
+        ``p_WF`` (4, 3) with the body at (p_WB, rpy_WB); and whether IK succeeded."""
         R_WB = rpy_to_matrix(rpy_WB)
         p_BF = (np.asarray(p_WF, float) + [0.0, 0.0, FOOT_RADIUS] - p_WB) @ R_WB
         for c, target in zip(self._constraints, p_BF, strict=True):
             c.evaluator().set_bounds(target - self._tol, target + self._tol)
         q_guess, _ = legs_inverse_kinematics(p_BF)
-        q_guess = q_guess.reshape(12)
-        q_ref = q_guess if q_previous is None else np.asarray(q_previous, float)
-        x_ref = np.empty(12)
-        x_ref[self._order] = q_ref
+        # The guess is also the cost's reference (see the class docstring).
         x_guess = np.empty(12)
-        x_guess[self._order] = q_guess
-        # Quadratic error cost: reg * |x - x_ref|^2 = x'Qx/2 + b'x + c with Q = 2 reg I.
+        x_guess[self._order] = q_guess.reshape(12)
+        # Quadratic error cost: reg * |x - x_guess|^2 = x'Qx/2 + b'x + c with Q = 2 reg I.
         self._cost.evaluator().UpdateCoefficients(
-            self._Q, -2 * self._reg * x_ref, self._reg * x_ref @ x_ref)
+            self._Q, -2 * self._reg * x_guess, self._reg * x_guess @ x_guess)
         t0 = time.perf_counter()
         result = self._solver.Solve(self._ik.prog(), x_guess, self._options)
         self.solve_times.append(time.perf_counter() - t0)
@@ -151,7 +146,7 @@ class FootIK(LeafSystem):
         pose = self.body_pose_input.Eval(context)
         p_WF = self.foot_positions_input.Eval(context).reshape(4, 3)
         q_now = self.joint_positions_input.Eval(context)
-        q_next, ok = self.solver.solve(pose[:3], pose[3:], p_WF)  # reference: closed form
+        q_next, ok = self.solver.solve(pose[:3], pose[3:], p_WF)
         if not ok:
             self.failures += 1
             q_next = q_now + self._h * v_old  # where this step's integration leaves it

@@ -188,15 +188,9 @@ class TerrainField:
         hd.setflags(write=False)
         self.dilated_map = HeightMap(origin=self.origin, resolution=self.resolution, heights=hd)
         self._edge = np.minimum(dist, max_edge_distance).astype(np.float32)
-        # Where a foot sphere comes to rest: the highest cell within its radius (the disc
-        # of HeightMap.support_height, as one max filter).
-        r = int(np.ceil(FOOT_RADIUS / resolution))
-        o = np.arange(-r, r + 1) * resolution
-        OX, OY = np.meshgrid(o, o)
-        disc = OX ** 2 + OY ** 2 <= FOOT_RADIUS ** 2 + 1e-12
-        hs = ndimage.maximum_filter(h, footprint=disc, mode="constant", cval=0.0)
-        hs.setflags(write=False)
-        self.support_map = HeightMap(origin=self.origin, resolution=self.resolution, heights=hs)
+        # Where a foot sphere comes to rest: the highest cell within its radius (the map
+        # HeightMap.support_height reads).
+        self.support_map = self.height_map.max_filtered(FOOT_RADIUS)
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """True terrain height at points (..., 2) (nearest raster cell)."""
@@ -213,7 +207,7 @@ class TerrainField:
     def edge_distance(self, xy: np.ndarray) -> np.ndarray:
         """Distance of points (..., 2) to the nearest terrain edge [m], capped."""
         xy = np.asarray(xy, float)
-        ij = np.rint((xy - self.origin) / self.resolution).astype(np.int64)
+        ij = self.height_map.cell_index(xy).astype(np.int64)
         ny, nx = self._edge.shape
         ix, iy = ij[..., 0], ij[..., 1]
         inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)

@@ -88,11 +88,18 @@ def _sq(v: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", v, v)
 
 
-def _orientation(e: np.ndarray) -> np.ndarray:
-    """+1 for counter-clockwise triangles (and degenerate ones), -1 for clockwise, from
-    their edge vectors e (..., 3, 2)."""
-    cross = e[..., 0, 0] * e[..., 1, 1] - e[..., 0, 1] * e[..., 1, 0]
-    return np.where(cross < 0, -1.0, 1.0)
+def _twice_signed_area(e: np.ndarray) -> np.ndarray:
+    """Twice the signed area of triangles from their edge vectors e (..., 3, 2): positive
+    for counter-clockwise ones."""
+    return e[..., 0, 0] * e[..., 1, 1] - e[..., 0, 1] * e[..., 1, 0]
+
+
+def _inward_cross(e: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """(..., 3) cross products of each edge e with the vector r from its start vertex to a
+    point, signed so that they are positive when the point lies inside the triangle
+    (degenerate triangles count as counter-clockwise)."""
+    orient = np.where(_twice_signed_area(e) < 0, -1.0, 1.0)
+    return orient[..., None] * (e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0])
 
 
 def triangle_incenter(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -101,8 +108,7 @@ def triangle_incenter(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     # Each vertex is weighted by the length of the side opposite it (edge i + 1).
     p = np.maximum(length.sum(-1), 1e-12)
     center = np.einsum("...k,...ki->...i", length[..., _NEXT], tri) / p[..., None]
-    area = 0.5 * np.abs(e[..., 0, 0] * e[..., 1, 1] - e[..., 0, 1] * e[..., 1, 0])
-    return center, 2 * area / p
+    return center, np.abs(_twice_signed_area(e)) / p
 
 
 def support_margin(p_xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
@@ -110,8 +116,7 @@ def support_margin(p_xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
     the distance to the nearest edge (the static stability margin)."""
     e, length = _edges(tri)
     r = np.asarray(p_xy, float)[..., None, :] - tri  # vertex i to the point
-    cross = e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0]
-    return (_orientation(e)[..., None] * cross / np.maximum(length, 1e-12)).min(-1)
+    return (_inward_cross(e, r) / np.maximum(length, 1e-12)).min(-1)
 
 
 def stance_triangle(p_WF: np.ndarray, swing_leg) -> np.ndarray:
@@ -134,8 +139,7 @@ def closest_point_in_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     p = np.asarray(p, float)
     e = tri[..., _NEXT, :] - tri
     r = p[..., None, :] - tri
-    inside = _orientation(e)[..., None] * (e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0])
-    inside = (inside >= 0).all(-1)
+    inside = (_inward_cross(e, r) >= 0).all(-1)
     # The nearest point of each edge, then the nearest edge (the first one on ties).
     t = np.clip(np.einsum("...i,...i->...", r, e) / np.maximum(_sq(e), 1e-12), 0, 1)
     q = tri + t[..., None] * e

@@ -173,7 +173,7 @@ def step_edge_distance(height_map: HeightMap, xy: np.ndarray, radius: float,
         return np.zeros(0)
     res = height_map.resolution
     k = int(np.ceil(radius / res)) + 1
-    c = np.rint((xy - height_map.origin) / res).astype(np.int64)  # (n, 2) each point's cell
+    c = height_map.cell_index(xy).astype(np.int64)  # (n, 2) each point's cell
     lo = c.min(0) - k
     hi = c.max(0) + k
     if np.prod(hi - lo + 1) <= max(4096, n * (2 * k + 1) ** 2):

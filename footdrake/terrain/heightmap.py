@@ -65,11 +65,12 @@ class HeightMap:
         padded = np.pad(np.asarray(self.heights, float), 1).ravel()
         padded.setflags(write=False)
         object.__setattr__(self, "_padded", padded)
-        # Max-filtered copies of the grid, made on first use (see _max_filtered).
+        # Max-filtered copies of the grid, made on first use (see max_filtered).
         object.__setattr__(self, "_filtered", {})
 
-    def _cells(self, xy: np.ndarray) -> np.ndarray:
-        """Indices (..., 2) (ix, iy) of the cells nearest points xy (..., 2), unclipped."""
+    def cell_index(self, xy: np.ndarray) -> np.ndarray:
+        """Indices (..., 2) (ix, iy) of the cells nearest points xy (..., 2), unclipped, as
+        floats with whole values."""
         return np.rint((np.asarray(xy, float) - self.origin) / self.resolution)
 
     def cell_heights(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
@@ -82,7 +83,7 @@ class HeightMap:
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Height at points ``xy`` (..., 2), from the nearest cell (keeps step edges sharp)."""
-        c = self._cells(xy)
+        c = self.cell_index(xy)
         return self.cell_heights(c[..., 0], c[..., 1])
 
     def patch(self, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
@@ -102,14 +103,14 @@ class HeightMap:
         whole = [round(st) for st in steps]
         aligned = all(k >= 1 and abs(st - k) < 1e-9 for st, k in zip(steps, whole, strict=True))
         if n % 2 == 1 and aligned:
-            c = self._cells(center_xy)
+            c = self.cell_index(center_xy)
             offs = np.outer(whole, np.arange(n) - (n - 1) // 2)  # (sizes, n) in cells
             return self.cell_heights(c[..., None, None, None, 0] + offs[:, None, :],
                                      c[..., None, None, None, 1] + offs[:, :, None])
         center = np.asarray(center_xy, float)[..., None, None, None, :]
         return self.height_at(center + np.stack([patch_offsets(size, n) for size in sizes]))
 
-    def _max_filtered(self, radius: float) -> "HeightMap":
+    def max_filtered(self, radius: float) -> "HeightMap":
         """The map whose every cell holds the highest cell within ``radius`` of it (a disc of
         cell centres; 0 outside the grid), computed once per radius."""
         key = round(float(radius), 12)
@@ -130,7 +131,7 @@ class HeightMap:
         """Height a foot sphere of ``radius`` comes to rest at over ``xy`` (..., 2): the
         highest cell within ``radius`` of the nearest cell (a sphere lands on a step's
         corner before the ground next to it)."""
-        return self._max_filtered(radius).height_at(xy)
+        return self.max_filtered(radius).height_at(xy)
 
     def max_along_segments(self, a_xy: np.ndarray, b_xy: np.ndarray, half_width: float,
                            samples: int = 16) -> np.ndarray:
@@ -141,7 +142,7 @@ class HeightMap:
         b = np.asarray(b_xy, float)
         s = _fractions(samples)
         pts = a[..., None, :] + s * (b - a)[..., None, :]  # (..., samples, 2)
-        return self._max_filtered(half_width).height_at(pts).max(-1)
+        return self.max_filtered(half_width).height_at(pts).max(-1)
 
 
 _FRACTIONS: dict[int, np.ndarray] = {}
