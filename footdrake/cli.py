@@ -7,6 +7,7 @@ parses arguments and turns InputError into one line on stderr with exit status 2
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from footdrake.errors import InputError
@@ -147,6 +148,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("footdrake: interrupted\n")
         return 130
+    except BrokenPipeError:
+        # The reader closed the pipe (`footdrake terrain list | head`): stop quietly, and
+        # point stdout at /dev/null so that Python's own flush at exit does not fail too.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":

@@ -463,3 +463,14 @@ def test_support_height_and_swing_corridor_are_max_filters():
     d = np.linalg.norm(cells[:, None, :] - samples[None], axis=-1).min(-1)
     assert top == pytest.approx(h[d <= 0.02 + 1e-9].max()), \
         "the swing corridor is not the highest cell within 2 cm of the sampled path"
+
+
+def test_cli_output_into_a_closed_pipe_ends_without_a_traceback():
+    # `footdrake terrain list | head -1`: the reader leaves after one line.
+    proc = subprocess.Popen([sys.executable, "-m", "footdrake", "terrain", "list"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0)
+    proc.stdout.read(1)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=60)
+    assert "Traceback" not in err, f"a closed pipe produced a traceback:\n{err}"
