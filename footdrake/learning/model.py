@@ -148,6 +148,10 @@ class LinearValue:
         """V for feature rows phi (n, k): (n,)."""
         return np.asarray(phi, float) @ self._w + self._c
 
+    def raw_weights(self) -> tuple[np.ndarray, float]:
+        """(w (k,), c) with V(s) = phi(s) . w + c in raw feature units (a copy of w)."""
+        return self._w.copy(), self._c
+
     @staticmethod
     def from_estimator(est: Eq7ValueFunction, names) -> "LinearValue":
         return LinearValue(tuple(names), est.theta_.copy(), est.mean_.copy(), est.scale_.copy(),

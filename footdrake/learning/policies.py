@@ -8,7 +8,11 @@
   uses the value function on linear features plus learned templates (the paper's method),
   ``"lee2006"`` the one on linear features only (Lee et al. [2]).
 
-Both evaluate all candidates in one vectorised batch.  Unreachable candidates are never
+Both evaluate all candidates in one vectorised batch.  The template part of their scores is
+a weighted sum that depends on the foothold's cell alone; ``prepare(height_map)``, called
+once when the planner is built, computes it for every cell of the perceived map
+(learning/template_layer.py), and decisions on that map read it instead of recomputing
+it (the same numbers, see template_scores).  Unreachable candidates are never
 chosen while a reachable one exists (for the value policy the reward's unreachable penalty
 says the same; skipping them also saves their features): the argmax runs over the reachable
 candidates, or over all of them when none is reachable.
@@ -16,13 +20,21 @@ candidates, or over all of them when none is reachable.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
-from footdrake.learning.model import VARIANTS, Model, ranking_features, value_features
+from footdrake.learning.features import LINEAR_FEATURE_NAMES, linear_features
+from footdrake.learning.model import VARIANTS, Model, ranking_features
+from footdrake.learning.template_layer import TemplateScoreLayer, template_scores
+from footdrake.learning.templates import TemplateLibrary
 from footdrake.planning.candidates import Candidates
 from footdrake.planning.reward import reward
 from footdrake.planning.state import RobotState
+from footdrake.robot.model import FOOT_RADIUS
 from footdrake.terrain.heightmap import HeightMap
+
+_NO_TEMPLATES = TemplateLibrary({})
 
 
 def _pool(candidates: Candidates) -> np.ndarray:
@@ -38,17 +50,28 @@ class RankingPolicy:
 
     def __init__(self, model: Model):
         self.model = model
-        self._w = np.asarray(model.ranking_weights, float)
+        w = np.asarray(model.ranking_weights, float)
+        # W^T x = (weights of the hand-designed features) . x_hand + (template weights) . k
+        # (ranking_feature_names: the templates' columns come last).
+        t = len(model.templates)
+        self._w_hand, self._w_templates = w[:len(w) - t], w[len(w) - t:]
+        self._layers = _Layers(model, model.templates, self._w_templates)
+
+    def prepare(self, height_map: HeightMap) -> None:
+        """Computes the template scores for every cell of ``height_map`` (once per map)."""
+        self._layers.prepare(height_map)
 
     def scores(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
         """R(f) = W^T x(f) for candidates ``idx`` (default all): (len(idx),)."""
         m = self.model
         idx = np.arange(len(candidates)) if idx is None else np.asarray(idx)
-        X = ranking_features(candidates.next_states.take(idx), candidates.p_WF[idx],
+        p = candidates.p_WF[idx]
+        X = ranking_features(candidates.next_states.take(idx), p,
                              candidates.p_WF[candidates.nominal_index], goal_xy, height_map,
-                             m.feature_config, m.template_config, m.templates)
-        return X @ self._w
+                             m.feature_config, m.template_config, _NO_TEMPLATES)
+        return X @ self._w_hand + template_scores(m.templates, height_map, p, m.template_config,
+                                                  self._w_templates, self._layers.get(height_map))
 
     def choose(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray) -> int:
@@ -65,8 +88,18 @@ class ValueFunctionPolicy:
         self.model = model
         self.variant = variant
         self.name = variant
-        self._value = model.values[variant]
+        # V-hat = phi . w + c (model.value_features: the linear features, then for
+        # "proposed" the templates at the last-placed foot).
+        w, self._c = model.values[variant].raw_weights()
+        k = len(LINEAR_FEATURE_NAMES)
+        self._w_linear, self._w_templates = w[:k], w[k:]
         self._templates = model.templates if variant == "proposed" else None
+        self._layers = _Layers(model, self._templates or _NO_TEMPLATES, self._w_templates)
+
+    def prepare(self, height_map: HeightMap) -> None:
+        """Computes the template part of V-hat for every cell of ``height_map`` (once per
+        map; nothing to do for lee2006)."""
+        self._layers.prepare(height_map)
 
     def scores(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
@@ -76,10 +109,33 @@ class ValueFunctionPolicy:
         nxt = candidates.next_states.take(idx)
         r = reward(state, candidates.p_WF[idx], nxt, candidates.reachable[idx], goal_xy,
                    height_map, m.crawl, m.reward_weights)
-        phi = value_features(nxt, goal_xy, height_map, m.template_config, self._templates)
-        return r + m.gamma * self._value(phi)
+        v = linear_features(nxt, goal_xy, height_map) @ self._w_linear + self._c
+        if self._templates is not None and len(self._templates):
+            v = v + template_scores(self._templates, height_map, nxt.p_WF_moved,
+                                    m.template_config, self._w_templates,
+                                    self._layers.get(height_map))
+        return r + m.gamma * v
 
     def choose(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray) -> int:
         idx = _pool(candidates)
         return int(idx[np.argmax(self.scores(state, candidates, height_map, goal_xy, idx))])
+
+
+
+class _Layers:
+    """A policy's template-score layers (TemplateScoreLayer), one per prepared height map,
+    held only as long as the map itself is."""
+
+    def __init__(self, model: Model, templates: TemplateLibrary, weights: np.ndarray):
+        self._args = (model.template_config, templates, weights)
+        self._by_map: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+    def prepare(self, height_map: HeightMap) -> None:
+        cfg, templates, weights = self._args
+        if len(templates) and height_map not in self._by_map:
+            self._by_map[height_map] = TemplateScoreLayer.build(templates, height_map, cfg,
+                                                                weights, FOOT_RADIUS)
+
+    def get(self, height_map: HeightMap) -> TemplateScoreLayer | None:
+        return self._by_map.get(height_map)

@@ -38,6 +38,11 @@ class FootholdPlanner(LeafSystem):
         self._offset = offset
         self._policy = policy
         self._problem = problem
+        # Per-map precomputation (a policy's terrain layers) happens here, once, and not in
+        # the first decision.
+        prepare = getattr(policy, "prepare", None)
+        if prepare is not None:
+            prepare(problem.height_map)
         self.latencies: list[float] = []
         self._shank_index = [int(plant.GetBodyByName(f"{leg}_shank", model).index())
                              for leg in LEGS]

@@ -17,7 +17,13 @@ from footdrake.terrain.heightmap import HeightMap
 
 
 class FootholdPolicy(Protocol):
-    """Chooses a foothold among candidates."""
+    """Chooses a foothold among candidates.
+
+    A policy may also define ``prepare(height_map)``: the FootholdPlanner calls it once
+    when it is built, with the run's perceived map, for work that depends on the map alone
+    (the learned policies' template layers).  Decisions must give the same answer with or
+    without it.
+    """
 
     name: str
 

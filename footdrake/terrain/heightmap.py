@@ -76,15 +76,29 @@ class HeightMap:
     def cell_heights(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
         """Heights of cells (ix, iy) (integer-valued cell indices, broadcast against each
         other); 0 outside the grid."""
+        return self._padded[self._padded_index(np.array(ix), np.array(iy))]
+
+    def _padded_index(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """Flat indices into the padded grid of cells (ix, iy), clipped to its ring of zeros.
+        ``ix`` and ``iy`` are scratch arrays (overwritten).  In-place ufuncs on one
+        coordinate at a time: np.clip's wrapper and a (..., 2) layout (an inner loop of
+        length 2) each cost more than the arithmetic on these small arrays."""
         ny, nx = self.heights.shape
-        ix = np.clip(ix, -1, nx).astype(np.intp)
-        iy = np.clip(iy, -1, ny).astype(np.intp)
-        return self._padded[iy * (nx + 2) + (ix + nx + 3)]
+        if np.ndim(ix) == 0 and np.ndim(iy) == 0:
+            return int((min(max(iy, -1), ny) + 1) * (nx + 2) + min(max(ix, -1), nx) + 1)
+        ix = np.maximum(np.minimum(ix, nx, out=ix), -1, out=ix)
+        iy = np.maximum(np.minimum(iy, ny, out=iy), -1, out=iy)
+        flat = iy * (nx + 2) + ix
+        flat += nx + 3
+        return flat.astype(np.intp)
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Height at points ``xy`` (..., 2), from the nearest cell (keeps step edges sharp)."""
-        c = self.cell_index(xy)
-        return self.cell_heights(c[..., 0], c[..., 1])
+        xy = np.asarray(xy, float)
+        # cell_index, one coordinate at a time (the same arithmetic, so the same cells).
+        ix = np.rint((xy[..., 0] - self.origin[0]) / self.resolution)
+        iy = np.rint((xy[..., 1] - self.origin[1]) / self.resolution)
+        return self._padded[self._padded_index(ix, iy)]
 
     def patch(self, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
         """Heights on an n x n grid of side ``size`` centred at each of ``center_xy`` (..., 2).
