@@ -150,8 +150,10 @@ def body_clearance(p_WB: np.ndarray, rpy_WB: np.ndarray, height_map: HeightMap) 
 
 
 def _body_clearance(p_WB: np.ndarray, R: np.ndarray, height_map: HeightMap) -> np.ndarray:
-    pts = p_WB[:, None, :] + _P_B_BOTTOM @ R.transpose(0, 2, 1)  # R p_B per point
-    gap = pts[..., 2] - height_map.height_at(pts[..., :2])
+    # R p_B for every bottom point of every state in one (3n x 3) @ (3 x 15) product (a
+    # batch of n 3 x 3 products costs three times more): (n, 3, 15), coordinates apart.
+    pts = (R.reshape(-1, 3) @ _P_B_BOTTOM.T).reshape(len(p_WB), 3, -1) + p_WB[:, :, None]
+    gap = pts[:, 2] - height_map.heights_at(pts[:, 0], pts[:, 1])
     return np.minimum(gap.min(-1), BODY_CLEARANCE_CAP)
 
 

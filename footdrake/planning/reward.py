@@ -100,21 +100,29 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
                      np.maximum(a[2], p[:, 2]))
     apex_z = top + crawl.step_clearance
     obstacle = top > np.minimum(a[2], p[:, 2]) + w.swing_obstacle_tolerance
-    s = np.array([0.0, 0.5, 1.0])
-    pts_xy = a[None, None, :2] + s[:, None] * (p[:, None, :2] - a[:2])  # (n, 3, 2)
-    pts = np.concatenate([pts_xy, np.broadcast_to(apex_z[:, None, None], (n, 3, 1))], -1)
-    apex_ok = leg_reachable(pts, leg, state.p_WB, state.rpy_WB).all(-1)
+    # Only candidates whose path crosses an obstacle need the apex test (often none).
+    swing_collision = np.zeros(n)
+    k = np.flatnonzero(obstacle)
+    if k.size:
+        pts_xy = a[None, None, :2] + _APEX_FRACTIONS * (p[k, None, :2] - a[:2])  # (k, 3, 2)
+        pts = np.concatenate([pts_xy, np.broadcast_to(apex_z[k, None, None], (k.size, 3, 1))],
+                             -1)
+        swing_collision[k] = ~leg_reachable(pts, leg, state.p_WB, state.rpy_WB).all(-1)
 
     edge = step_edge_distance(height_map, p[:, :2], w.edge_clearance, w.edge_threshold)
 
     fall = np.clip((w.fall_margin - next_states.support_margin) / w.fall_margin, 0.0, 1.0)
     return {
         "progress": d_now - d_next,
-        "swing_collision": (obstacle & ~apex_ok).astype(float),
+        "swing_collision": swing_collision,
         "edge_collision": (edge < w.edge_clearance).astype(float),
         "fall_risk": fall,
         "unreachable": (~np.asarray(reachable, bool)).astype(float),
     }
+
+
+_APEX_FRACTIONS = np.array([0.0, 0.5, 1.0])[:, None]
+"""Where along the swing path the foot must reach the apex: above its start, middle, end."""
 
 
 def leg_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndarray,

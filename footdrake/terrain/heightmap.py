@@ -95,9 +95,14 @@ class HeightMap:
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Height at points ``xy`` (..., 2), from the nearest cell (keeps step edges sharp)."""
         xy = np.asarray(xy, float)
+        return self.heights_at(xy[..., 0], xy[..., 1])
+
+    def heights_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """height_at for the points' coordinates given as two arrays of one shape (callers
+        that have them apart need not stack them)."""
         # cell_index, one coordinate at a time (the same arithmetic, so the same cells).
-        ix = np.rint((xy[..., 0] - self.origin[0]) / self.resolution)
-        iy = np.rint((xy[..., 1] - self.origin[1]) / self.resolution)
+        ix = np.rint((x - self.origin[0]) / self.resolution)
+        iy = np.rint((y - self.origin[1]) / self.resolution)
         return self._padded[self._padded_index(ix, iy)]
 
     def patch(self, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
