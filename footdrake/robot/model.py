@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from footdrake.fastmath import clip_inplace
+
 LEGS: tuple[str, ...] = ("LF", "RF", "LH", "RH")
 JOINTS_PER_LEG: tuple[str, ...] = ("hip_roll", "hip_pitch", "knee")
 JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{j}" for leg in LEGS for j in JOINTS_PER_LEG)
@@ -71,16 +73,19 @@ def leg_inverse_kinematics(p_HF: np.ndarray, knee_sign: np.ndarray | float):
 def leg_ik_angles(p_HF: np.ndarray, knee_sign: np.ndarray | float):
     """leg_inverse_kinematics as separate arrays, for callers that test each joint:
     (hip roll, hip pitch, knee, squared hip-to-foot distance, in reach), each (...)."""
-    p = np.asarray(p_HF, dtype=float)
-    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    # One coordinate per contiguous array: ufuncs over strided views of (..., 3) run
+    # several times slower (the planner calls this for hundreds of points per decision).
+    x, y, z = np.moveaxis(np.asarray(p_HF, dtype=float), -1, 0).copy()
     phi = np.arctan2(y, -z)
     r = np.hypot(y, z)
     d2 = x * x + r * r
     c2 = (d2 - THIGH_LENGTH**2 - SHANK_LENGTH**2) / (2 * THIGH_LENGTH * SHANK_LENGTH)
     in_reach = (np.abs(c2) <= 1.0) & (z < 0)
-    t2 = knee_sign * np.arccos(np.clip(c2, -1.0, 1.0))
-    t1 = np.arctan2(-x, r) - np.arctan2(SHANK_LENGTH * np.sin(t2),
-                                        THIGH_LENGTH + SHANK_LENGTH * np.cos(t2))
+    c2 = clip_inplace(c2, -1.0, 1.0)
+    t2 = knee_sign * np.arccos(c2)
+    # The knee's sine and cosine from c2 itself (cos t2 = c2), not from t2.
+    s2 = knee_sign * np.sqrt(1.0 - c2 * c2)
+    t1 = np.arctan2(-x, r) - np.arctan2(SHANK_LENGTH * s2, THIGH_LENGTH + SHANK_LENGTH * c2)
     return phi, t1, t2, d2, in_reach
 
 

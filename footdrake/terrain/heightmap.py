@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.fastmath import clip_inplace
 from footdrake.terrain.terrain import Terrain
 
 _OFFSETS: dict[tuple[float, int], np.ndarray] = {}
@@ -81,13 +82,13 @@ class HeightMap:
     def _padded_index(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
         """Flat indices into the padded grid of cells (ix, iy), clipped to its ring of zeros.
         ``ix`` and ``iy`` are scratch arrays (overwritten).  In-place ufuncs on one
-        coordinate at a time: np.clip's wrapper and a (..., 2) layout (an inner loop of
-        length 2) each cost more than the arithmetic on these small arrays."""
+        coordinate at a time: a (..., 2) layout (an inner loop of length 2) costs more than
+        the arithmetic on these small arrays."""
         ny, nx = self.heights.shape
         if np.ndim(ix) == 0 and np.ndim(iy) == 0:
             return int((min(max(iy, -1), ny) + 1) * (nx + 2) + min(max(ix, -1), nx) + 1)
-        ix = np.maximum(np.minimum(ix, nx, out=ix), -1, out=ix)
-        iy = np.maximum(np.minimum(iy, ny, out=iy), -1, out=iy)
+        ix = clip_inplace(ix, -1, nx)
+        iy = clip_inplace(iy, -1, ny)
         flat = iy * (nx + 2) + ix
         flat += nx + 3
         return flat.astype(np.intp)

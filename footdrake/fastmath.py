@@ -1,0 +1,14 @@
+"""Small numpy helpers for the decision's hot path, where a call's fixed cost dominates."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def clip_inplace(a, lo, hi):
+    """np.clip(a, lo, hi) written into ``a`` when it is an array (returned), a new value
+    when it is a scalar.  np.clip's Python wrapper costs several times the clipping itself
+    on the arrays of one decision (hundreds of elements)."""
+    if isinstance(a, np.ndarray) and a.ndim:
+        return np.maximum(np.minimum(a, hi, out=a), lo, out=a)
+    return np.clip(a, lo, hi)
