@@ -8,10 +8,12 @@ that the robot actually executes share one definition.
 """
 
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.fastmath import clip_inplace
 from footdrake.robot.model import LEGS, p_BH
 
 # Crawl sequence: each hind leg is followed by the front leg on the same side, which keeps
@@ -135,13 +137,15 @@ _STANCE = np.array([[j for j in range(4) if j != i] for i in range(4)])
 
 
 def closest_point_in_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
-    """The point of triangles tri (..., 3, 2) closest to points p (..., 2) (vectorised)."""
+    """The point of triangles tri (..., 3, 2) closest to points p (..., 2) (vectorised).
+    A degenerate triangle (a segment or a point) has no inside: the nearest point of its
+    edges is returned."""
     p = np.asarray(p, float)
     e = tri[..., _NEXT, :] - tri
     r = p[..., None, :] - tri
-    inside = (_inward_cross(e, r) >= 0).all(-1)
+    inside = (_inward_cross(e, r) >= 0).all(-1) & (_twice_signed_area(e) != 0)
     # The nearest point of each edge, then the nearest edge (the first one on ties).
-    t = np.clip(np.einsum("...i,...i->...", r, e) / np.maximum(_sq(e), 1e-12), 0, 1)
+    t = clip_inplace(np.einsum("...i,...i->...", r, e) / np.maximum(_sq(e), 1e-12), 0, 1)
     q = tri + t[..., None] * e
     k = _sq(p[..., None, :] - q).argmin(-1)
     q = q.reshape(-1, 3, 2)
@@ -156,11 +160,45 @@ def body_xy_in_support(p_WF: np.ndarray, swing_leg, margin: float) -> np.ndarray
     The triangle shrunk by ``margin`` is the original scaled about its incentre by
     (r - margin) / r; when the inradius r is below the margin the incentre is used.
     """
+    p_WF = np.asarray(p_WF, float)
     tri = stance_triangle(p_WF, swing_leg)
+    centroid = p_WF[..., :2].mean(-2)
+    if tri.ndim == 2:
+        return _body_xy_in_support_one(tri, centroid, margin)
     center, r = triangle_incenter(tri)
-    scale = np.clip((r - margin) / np.maximum(r, 1e-9), 0.0, 1.0)
+    scale = clip_inplace((r - margin) / np.maximum(r, 1e-9), 0.0, 1.0)
     shrunk = center[..., None, :] + scale[..., None, None] * (tri - center[..., None, :])
-    return closest_point_in_triangle(np.asarray(p_WF, float)[..., :2].mean(-2), shrunk)
+    return closest_point_in_triangle(centroid, shrunk)
+
+
+def _body_xy_in_support_one(tri: np.ndarray, centroid: np.ndarray, margin: float) -> np.ndarray:
+    """body_xy_in_support for one state, in plain floats: the planner's state before each
+    decision (the batch code's array calls cost ten times more on one triangle)."""
+    v = tri.tolist()
+    e = [(v[(i + 1) % 3][0] - v[i][0], v[(i + 1) % 3][1] - v[i][1]) for i in range(3)]
+    length = [math.hypot(*ei) for ei in e]
+    per = max(sum(length), 1e-12)
+    # The incentre weights each vertex by the side opposite it (edge i + 1).
+    c = [sum(length[(i + 1) % 3] * v[i][j] for i in range(3)) / per for j in range(2)]
+    area2 = e[0][0] * e[1][1] - e[0][1] * e[1][0]
+    r = abs(area2) / per
+    scale = min(max((r - margin) / max(r, 1e-9), 0.0), 1.0)
+    v = [(c[0] + scale * (x - c[0]), c[1] + scale * (y - c[1])) for x, y in v]
+    e = [(scale * ex, scale * ey) for ex, ey in e]
+    px, py = float(centroid[0]), float(centroid[1])
+    orient = -1.0 if area2 < 0 else 1.0
+    sides = list(zip(e, v, strict=True))  # (edge vector, start vertex)
+    if scale > 0 and area2 != 0 and all(
+            orient * (ex * (py - y) - ey * (px - x)) >= 0 for (ex, ey), (x, y) in sides):
+        return np.array([px, py])
+    best, best_d2 = None, math.inf
+    for (ex, ey), (x, y) in sides:
+        t = min(max(((px - x) * ex + (py - y) * ey) / max(ex * ex + ey * ey, 1e-12), 0.0), 1.0)
+        qx, qy = x + t * ex, y + t * ey
+        d2 = (px - qx) ** 2 + (py - qy) ** 2
+        if d2 < best_d2:
+            best, best_d2 = (qx, qy), d2
+    return np.array(best)
 
 
 def body_height_and_tilt(p_WF: np.ndarray, yaw, cfg: CrawlConfig):
@@ -177,7 +215,7 @@ def body_height_and_tilt(p_WF: np.ndarray, yaw, cfg: CrawlConfig):
     rpy = np.empty(z.shape + (3,))
     rpy[..., 0] = np.arctan2(m[..., 2], 2 * cfg.stance_width)
     rpy[..., 1] = np.arctan2(m[..., 1], 2 * p_BH[0, 0])
-    np.clip(rpy[..., :2], -cfg.max_body_tilt, cfg.max_body_tilt, out=rpy[..., :2])
+    rpy[..., :2] = clip_inplace(rpy[..., :2], -cfg.max_body_tilt, cfg.max_body_tilt)
     rpy[..., 2] = yaw
     return z, rpy
 
@@ -213,8 +251,9 @@ def nominal_foothold_xy(p_WF: np.ndarray, yaw, leg, cfg: CrawlConfig) -> np.ndar
     c = np.asarray(p_WF, float)[..., :2].mean(-2)
     if np.ndim(leg) == 0 and np.ndim(yaw) == 0:
         # One state (every planner decision): scalar arithmetic, no batch machinery.
-        fx, fy = p_BH[leg, 0] + 0.625 * cfg.stride, np.sign(p_BH[leg, 1]) * cfg.stance_width
-        cy, sy = np.cos(yaw), np.sin(yaw)
+        fx = float(p_BH[leg, 0]) + 0.625 * cfg.stride
+        fy = math.copysign(cfg.stance_width, float(p_BH[leg, 1]))
+        cy, sy = math.cos(yaw), math.sin(yaw)
         return c + np.array([cy * fx - sy * fy, sy * fx + cy * fy])
     leg = np.asarray(leg)
     p_B = np.stack([p_BH[leg, 0] + 0.625 * cfg.stride,

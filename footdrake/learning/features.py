@@ -116,8 +116,7 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
     p_WB = np.asarray(batch.p_WB, float)
     rpy = np.asarray(batch.rpy_WB, float)
     feet_d = feet_goal_distance(p_WF, goal)
-    g = p_WB[:, :2] - goal
-    body_d = np.sqrt(np.einsum("ni,ni->n", g, g))
+    body_d = np.hypot(p_WB[:, 0] - goal[0], p_WB[:, 1] - goal[1])
     margin = batch.support_margin
     z = p_WF[..., 2]
     R = batch.R_WB  # (n, 3, 3), shared by the two body-frame features
@@ -125,7 +124,7 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
     off = d @ R - p_BH  # (n, 4, 3) hip to foot-sphere centre, body frame (R^T d per foot)
     sq = off * off
     ext = np.sqrt(sq.sum(-1).max(-1)) / (THIGH_LENGTH + SHANK_LENGTH)
-    hip_off = (sq[..., 0] + sq[..., 1]).mean(-1)
+    hip_off = (sq[..., 0] + sq[..., 1]).sum(-1) * 0.25
     return np.stack([-feet_d, -body_d, margin, np.abs(rpy[:, 0]), np.abs(rpy[:, 1]),
                      z.max(-1) - z.min(-1), _body_clearance(p_WB, R, height_map), ext,
                      hip_off], -1)
@@ -133,8 +132,9 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
 
 def feet_goal_distance(p_WF: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
     """(...,) mean xy distance of the feet p_WF (..., 4, 3) to the goal (2,)."""
-    d = p_WF[..., :2] - goal_xy
-    return np.sqrt(np.einsum("...i,...i->...", d, d)).mean(-1)
+    # One coordinate at a time, and a sum over the four feet: about three times faster on
+    # a decision's batch than a (..., 2) difference and a mean.
+    return np.hypot(p_WF[..., 0] - goal_xy[0], p_WF[..., 1] - goal_xy[1]).sum(-1) * 0.25
 
 
 # Bottom face of the body: a 5 x 3 grid in the body frame.
@@ -164,28 +164,70 @@ def step_edge_distance(height_map: HeightMap, xy: np.ndarray, radius: float,
 
     A step edge is the boundary between two neighbouring cells whose heights differ by more
     than ``threshold``; the distance is measured to that cell-boundary segment, so on the
-    rasterised map it is exact.  Vectorised over points: when the points are close together
-    (a candidate grid) the cells around all of them are examined once and the distances to
-    the few edge segments found are computed for every point; for scattered points a window
-    of cells around each point is examined instead.
+    rasterised map it is exact.  The map's jumps, and the cells no edge comes within
+    ``radius`` of, are found once per map (HeightMap.derived); points in such cells get
+    ``radius`` at once (on flat stretches, every candidate).  For the others, vectorised
+    over points: when they are close together (a candidate grid) the edge segments around
+    all of them are gathered once and the distances to them computed for every point; for
+    scattered points a window of cells around each point is examined instead.
     """
     xy = np.atleast_2d(np.asarray(xy, float))[..., :2]
     n = len(xy)
+    d = np.full(n, float(radius))
     if n == 0:
-        return np.zeros(0)
+        return d
+    ny, nx = height_map.heights.shape
+    c = height_map.cell_index(xy).astype(np.int64)  # (n, 2) each point's cell
+    # Outside the padded grid no edge lies, so the nearest padded cell is as near to every
+    # edge as the point itself (up to a cell, which _near_step_edges allows for).
+    near = _near_step_edges(height_map, threshold, radius)[np.clip(c[:, 1], -1, ny) + 1,
+                                                            np.clip(c[:, 0], -1, nx) + 1]
+    if not near.any():
+        return d
+    idx = np.flatnonzero(near)
+    if idx.size < n:
+        xy, c = xy[idx], c[idx]
     res = height_map.resolution
     k = int(np.ceil(radius / res)) + 1
-    c = height_map.cell_index(xy).astype(np.int64)  # (n, 2) each point's cell
     lo = c.min(0) - k
     hi = c.max(0) + k
-    if np.prod(hi - lo + 1) <= max(4096, n * (2 * k + 1) ** 2):
-        ix = np.arange(lo[0], hi[0] + 1)
-        iy = np.arange(lo[1], hi[1] + 1)
-        ex, ey = _edge_segments(height_map, ix, iy, threshold)
-        d = _distance_to_segments(xy, ex, ey, res)
+    if np.prod(hi - lo + 1) <= max(4096, len(xy) * (2 * k + 1) ** 2):
+        ex, ey = _edge_segments(height_map, lo, hi, threshold)
+        near_d = _distance_to_segments(xy, ex, ey, res)
     else:
-        d = _edge_distance_windows(height_map, xy, c, k, threshold)
-    return np.minimum(d, radius)
+        near_d = _edge_distance_windows(height_map, xy, c, k, threshold)
+    d[idx] = np.minimum(near_d, radius)
+    return d
+
+
+def _step_jumps(height_map: HeightMap, threshold: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where the padded grid's height jumps by more than ``threshold`` (made once per map):
+    between columns, (ny + 2, nx + 1), and between rows, (ny + 1, nx + 2)."""
+    def build(hm):
+        H = hm.padded_heights
+        return np.abs(H[:, 1:] - H[:, :-1]) > threshold, np.abs(H[1:] - H[:-1]) > threshold
+    return height_map.derived(("step_jumps", float(threshold)), build)
+
+
+def _near_step_edges(height_map: HeightMap, threshold: float, radius: float) -> np.ndarray:
+    """(ny + 2, nx + 2) bool over the padded grid, False for the cells that no step edge
+    comes within ``radius`` of (made once per map).
+
+    A point of a cell is within res / sqrt(2) of the cell's centre, and a point of an edge
+    segment within res / sqrt(2) of the centres of the two cells it separates: so where no
+    such cell's centre is within radius + sqrt(2) res, no edge is within ``radius``."""
+    def build(hm):
+        from scipy import ndimage
+
+        jx, jy = _step_jumps(hm, threshold)
+        beside = np.zeros(hm.padded_heights.shape, bool)
+        beside[:, 1:] |= jx
+        beside[:, :-1] |= jx
+        beside[1:] |= jy
+        beside[:-1] |= jy
+        reach = hm.disc_footprint(radius + np.sqrt(2.0) * hm.resolution)
+        return ndimage.binary_dilation(beside, structure=reach)
+    return height_map.derived(("near_step_edges", float(threshold), float(radius)), build)
 
 
 def _edge_distance_windows(height_map: HeightMap, xy: np.ndarray, c: np.ndarray, k: int,
@@ -214,17 +256,23 @@ def _edge_distance_windows(height_map: HeightMap, xy: np.ndarray, c: np.ndarray,
                       np.where(jump_y, d_y, np.inf).reshape(n, -1).min(-1))
 
 
-def _edge_segments(height_map: HeightMap, ix: np.ndarray, iy: np.ndarray, threshold: float):
-    """Step-edge segments among cells ix x iy (cell indices): (vertical (e, 2), horizontal
-    (e, 2)), each the world xy of the segment's midpoint; segments are one cell long,
-    vertical ones parallel to y, horizontal ones parallel to x."""
+def _edge_segments(height_map: HeightMap, lo: np.ndarray, hi: np.ndarray, threshold: float):
+    """Step-edge segments among the cells lo ... hi (cell indices (ix, iy), inclusive):
+    (vertical (e, 2), horizontal (e, 2)), each the world xy of the segment's midpoint;
+    segments are one cell long, vertical ones parallel to y, horizontal ones parallel to x.
+    Read from the map's jumps (_step_jumps): beyond the padded grid there are none."""
+    ny, nx = height_map.heights.shape
     res = height_map.resolution
+    ix = np.arange(max(lo[0], -1), min(hi[0], nx) + 1)
+    iy = np.arange(max(lo[1], -1), min(hi[1], ny) + 1)
+    if ix.size == 0 or iy.size == 0:
+        return np.zeros((0, 2)), np.zeros((0, 2))
     x = height_map.origin[0] + ix * res
     y = height_map.origin[1] + iy * res
-    H = height_map.cell_heights(ix[None, :], iy[:, None])  # (len(iy), len(ix))
-    r, j = np.nonzero(np.abs(H[:, 1:] - H[:, :-1]) > threshold)
+    jx, jy = _step_jumps(height_map, threshold)
+    r, j = np.nonzero(jx[iy[0] + 1:iy[-1] + 2, ix[0] + 1:ix[-1] + 1])
     vertical = np.stack([x[j] + 0.5 * res, y[r]], -1)
-    r, j = np.nonzero(np.abs(H[1:, :] - H[:-1, :]) > threshold)
+    r, j = np.nonzero(jy[iy[0] + 1:iy[-1] + 1, ix[0] + 1:ix[-1] + 2])
     horizontal = np.stack([x[j], y[r] + 0.5 * res], -1)
     return vertical, horizontal
 

@@ -1,6 +1,7 @@
 """Candidate footholds F = {f_1 ... f_n} for the swing leg (section III.A)."""
 
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,6 +14,9 @@ from footdrake.robot.model import FOOT_RADIUS
 from footdrake.terrain.heightmap import HeightMap
 
 _OFFSETS: dict[tuple, np.ndarray] = {}
+
+_IK_LEGS = [np.array([leg, leg, 0, 1, 2, 3]) for leg in range(4)]
+"""The legs of the six reachability points of a candidate of each swing leg."""
 
 
 @dataclass
@@ -122,11 +126,14 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     """Builds the candidate grid for the state's swing leg, vectorised over candidates."""
     config = config or CandidateConfig()
     leg = state.swing_leg
-    yaw = state.rpy_WB[2]
+    yaw = float(state.rpy_WB[2])
     center = nominal_foothold_xy(state.p_WF, yaw, leg, crawl)
-    c, s = np.cos(yaw), np.sin(yaw)
-    xy = center + config.offsets() @ np.array([[c, s], [-s, c]])
-    p = np.concatenate([xy, height_map.support_height(xy, FOOT_RADIUS)[:, None]], -1)
+    c, s = math.cos(yaw), math.sin(yaw)
+    offsets = config.offsets()
+    n = len(offsets)
+    p = np.empty((n, 3))
+    p[:, :2] = center + offsets @ np.array([[c, s], [-s, c]])
+    p[:, 2] = height_map.support_height(p[:, :2], FOOT_RADIUS)
     nxt = transition(state, p, crawl)
     # The next body pose's height and attitude are those of the same feet at the same
     # heading (transition, body_pose_for_step): the swing pose starts from them.
@@ -136,12 +143,14 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     # point and the new foothold; and after it: every foot from the next body pose.  One
     # closed-form IK call (robot.kinematics.leg_ik, its planning margins) for the
     # six feet per candidate.
-    lift = np.broadcast_to(state.p_WF[leg], p.shape)
+    swing = np.empty((n, 2, 3))
+    swing[:, 0] = state.p_WF[leg]
+    swing[:, 1] = p
     R_sw = np.where(down[:, None, None], nxt.R_WB, rpy_to_matrix(state.rpy_WB))
-    p_B_swing = points_in_body(np.stack([lift, p], 1), p_sw, R_sw)  # (n, 2, 3)
-    p_B_next = points_in_body(nxt.p_WF, nxt.p_WB, nxt.R_WB)  # (n, 4, 3)
-    legs = np.array([leg, leg, 0, 1, 2, 3])
-    ok = leg_ik(np.concatenate([p_B_swing, p_B_next], 1), legs)[1].all(-1)
+    p_B = np.empty((n, 6, 3))
+    p_B[:, :2] = points_in_body(swing, p_sw, R_sw)
+    p_B[:, 2:] = points_in_body(nxt.p_WF, nxt.p_WB, nxt.R_WB)
+    ok = leg_ik(p_B, _IK_LEGS[leg])[1].all(-1)
     return Candidates(p_WF=p, reachable=ok, nominal_index=config.nominal_index,
                       next_states=nxt, swing_p_WB=p_sw, swing_rpy_WB=rpy_sw,
                       grid_x=config.grid_x)

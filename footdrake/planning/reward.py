@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.fastmath import clip_inplace
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.learning.features import feet_goal_distance, step_edge_distance
 from footdrake.planning.state import RobotState, StateBatch
@@ -111,7 +112,7 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
 
     edge = step_edge_distance(height_map, p[:, :2], w.edge_clearance, w.edge_threshold)
 
-    fall = np.clip((w.fall_margin - next_states.support_margin) / w.fall_margin, 0.0, 1.0)
+    fall = clip_inplace((w.fall_margin - next_states.support_margin) / w.fall_margin, 0.0, 1.0)
     return {
         "progress": d_now - d_next,
         "swing_collision": swing_collision,

@@ -66,8 +66,8 @@ class HeightMap:
         padded = np.pad(np.asarray(self.heights, float), 1).ravel()
         padded.setflags(write=False)
         object.__setattr__(self, "_padded", padded)
-        # Max-filtered copies of the grid, made on first use (see max_filtered).
-        object.__setattr__(self, "_filtered", {})
+        # Quantities derived from the grid alone, made on first use (see derived).
+        object.__setattr__(self, "_derived", {})
 
     def cell_index(self, xy: np.ndarray) -> np.ndarray:
         """Indices (..., 2) (ix, iy) of the cells nearest points xy (..., 2), unclipped, as
@@ -130,22 +130,43 @@ class HeightMap:
         center = np.asarray(center_xy, float)[..., None, None, None, :]
         return self.height_at(center + np.stack([patch_offsets(size, n) for size in sizes]))
 
+    @property
+    def padded_heights(self) -> np.ndarray:
+        """(ny + 2, nx + 2) the grid inside a ring of zeros (the height outside), read-only."""
+        ny, nx = self.heights.shape
+        return self._padded.reshape(ny + 2, nx + 2)
+
+    def derived(self, key, build):
+        """A quantity that depends on the grid alone, ``build(self)``, computed on first use
+        and kept with the map under ``key`` (a hashable naming the quantity and its
+        parameters): the max-filtered maps, the step-edge layers of learning/features.py.
+        Maps are immutable, so such a layer never goes stale."""
+        if key not in self._derived:
+            self._derived[key] = build(self)
+        return self._derived[key]
+
     def max_filtered(self, radius: float) -> "HeightMap":
         """The map whose every cell holds the highest cell within ``radius`` of it (a disc of
         cell centres; 0 outside the grid), computed once per radius."""
-        key = round(float(radius), 12)
-        if key not in self._filtered:
-            from scipy import ndimage
+        return self.derived(("max_filtered", round(float(radius), 12)),
+                            lambda hm: hm._max_filter(radius))
 
-            k = max(int(np.ceil(radius / self.resolution)), 0)
-            offs = np.arange(-k, k + 1) * self.resolution
-            OX, OY = np.meshgrid(offs, offs)
-            disc = OX**2 + OY**2 <= radius**2 + 1e-12
-            h = ndimage.maximum_filter(np.asarray(self.heights, float), footprint=disc,
-                                       mode="constant", cval=0.0)
-            h.setflags(write=False)
-            self._filtered[key] = HeightMap(self.origin, self.resolution, h)
-        return self._filtered[key]
+    def _max_filter(self, radius: float) -> "HeightMap":
+        from scipy import ndimage
+
+        h = ndimage.maximum_filter(np.asarray(self.heights, float),
+                                   footprint=self.disc_footprint(radius), mode="constant",
+                                   cval=0.0)
+        h.setflags(write=False)
+        return HeightMap(self.origin, self.resolution, h)
+
+    def disc_footprint(self, radius: float) -> np.ndarray:
+        """(2k + 1, 2k + 1) bool, the cells whose centres lie within ``radius`` of a cell's
+        centre (k = ceil(radius / resolution))."""
+        k = max(int(np.ceil(radius / self.resolution)), 0)
+        offs = np.arange(-k, k + 1) * self.resolution
+        OX, OY = np.meshgrid(offs, offs)
+        return OX**2 + OY**2 <= radius**2 + 1e-12
 
     def support_height(self, xy: np.ndarray, radius: float) -> np.ndarray:
         """Height a foot sphere of ``radius`` comes to rest at over ``xy`` (..., 2): the
