@@ -162,7 +162,7 @@ def body_xy_in_support(p_WF: np.ndarray, swing_leg, margin: float) -> np.ndarray
     """
     p_WF = np.asarray(p_WF, float)
     tri = stance_triangle(p_WF, swing_leg)
-    centroid = p_WF[..., :2].mean(-2)
+    centroid = p_WF[..., :2].sum(-2) * 0.25  # the four feet (sum: no mean wrapper)
     if tri.ndim == 2:
         return _body_xy_in_support_one(tri, centroid, margin)
     center, r = triangle_incenter(tri)
@@ -248,7 +248,7 @@ def nominal_foothold_xy(p_WF: np.ndarray, yaw, leg, cfg: CrawlConfig) -> np.ndar
     offset plus 5/8 of a stride ahead.  In a steady crawl the centroid advances a quarter
     stride per step, so every foot then stays within +-3/8 stride of its hip.
     """
-    c = np.asarray(p_WF, float)[..., :2].mean(-2)
+    c = np.asarray(p_WF, float)[..., :2].sum(-2) * 0.25  # centroid of the four feet
     if np.ndim(leg) == 0 and np.ndim(yaw) == 0:
         # One state (every planner decision): scalar arithmetic, no batch machinery.
         fx = float(p_BH[leg, 0]) + 0.625 * cfg.stride

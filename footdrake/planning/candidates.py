@@ -114,11 +114,11 @@ def _swing_body_pose(state: RobotState, feet: np.ndarray, crawl: CrawlConfig,
     body_height_and_tilt of those feet at the state's heading, already computed.  Also
     returns which candidates step down (their swing pose is that of the next state)."""
     z, rpy = z_rpy if z_rpy is not None else body_height_and_tilt(feet, state.rpy_WB[2], crawl)
-    p = np.repeat(state.p_WB[None], len(feet), axis=0)
     down = z <= state.p_WB[2]
-    p[down, 2] = z[down]
-    rpy[~down] = state.rpy_WB
-    return p, rpy, down
+    p = np.empty((len(feet), 3))
+    p[:] = state.p_WB
+    p[:, 2] = np.minimum(z, state.p_WB[2])  # z where stepping down, the state's otherwise
+    return p, np.where(down[:, None], rpy, state.rpy_WB), down
 
 
 def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig,
@@ -138,7 +138,7 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     # The next body pose's height and attitude are those of the same feet at the same
     # heading (transition, body_pose_for_step): the swing pose starts from them.
     p_sw, rpy_sw, down = _swing_body_pose(state, nxt.p_WF, crawl,
-                                          (nxt.p_WB[:, 2], nxt.rpy_WB.copy()))
+                                          (nxt.p_WB[:, 2], nxt.rpy_WB))
     # Reachable during the swing: from the swing's body pose the leg reaches its lift-off
     # point and the new foothold; and after it: every foot from the next body pose.  One
     # closed-form IK call (robot.kinematics.leg_ik, its planning margins) for the

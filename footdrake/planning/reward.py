@@ -96,8 +96,7 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
     # terrain under the path and both ends; tests check the two agree), with the fast
     # look-up.  An obstacle when it stands above the lower end of the path (terrain in the
     # way, or a riser between the two ends).
-    top = np.maximum(height_map.max_along_segments(np.broadcast_to(a[:2], (n, 2)),
-                                             p[:, :2], w.swing_half_width),
+    top = np.maximum(height_map.max_along_segments(a[:2], p[:, :2], w.swing_half_width),
                      np.maximum(a[2], p[:, 2]))
     apex_z = top + crawl.step_clearance
     obstacle = top > np.minimum(a[2], p[:, 2]) + w.swing_obstacle_tolerance

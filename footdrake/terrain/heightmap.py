@@ -176,14 +176,17 @@ class HeightMap:
 
     def max_along_segments(self, a_xy: np.ndarray, b_xy: np.ndarray, half_width: float,
                            samples: int = 16) -> np.ndarray:
-        """Highest height within ``half_width`` of each segment a -> b (a, b: (..., 2)):
-        ``samples`` points along the segment on the map max-filtered over ``half_width``
-        (so the whole corridor counts, not only a few lines through it)."""
+        """Highest height within ``half_width`` of each segment a -> b (a, b: (..., 2),
+        broadcast against each other): ``samples`` points along the segment on the map
+        max-filtered over ``half_width`` (so the whole corridor counts, not only a few lines
+        through it)."""
         a = np.asarray(a_xy, float)
         b = np.asarray(b_xy, float)
-        s = _fractions(samples)
-        pts = a[..., None, :] + s * (b - a)[..., None, :]  # (..., samples, 2)
-        return self.max_filtered(half_width).height_at(pts).max(-1)
+        s = _fractions(samples)[:, 0]
+        # One coordinate at a time (see heights_at): (..., samples) each.
+        x = a[..., 0, None] + s * (b[..., 0] - a[..., 0])[..., None]
+        y = a[..., 1, None] + s * (b[..., 1] - a[..., 1])[..., None]
+        return self.max_filtered(half_width).heights_at(x, y).max(-1)
 
 
 _FRACTIONS: dict[int, np.ndarray] = {}
