@@ -95,39 +95,64 @@ def closed_loop(terrain_name: str, policy: str, duration: float, model: str | No
                                     max_sim_time=duration))
 
 
-def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
-    """Median `proposed` decision time (candidates + eq. 4) over demonstration states, for
-    square candidate grids of each size."""
-    from footdrake.gait.crawl import CRAWL_ORDER, standing_feet_xy
-    from footdrake.learning.model import default_model_path, load_model
+def _decision_problems(model_path):
+    """The ``proposed`` policy and the bundled demonstrations' decisions: (policy, model,
+    [(state, perceived map, goal)]), each map prepared as the FootholdPlanner prepares it
+    (the policy's per-map layers)."""
+    from footdrake.experts.io import load_demos
+    from footdrake.learning.model import default_demos_path, default_model_path, load_model
     from footdrake.learning.policies import ValueFunctionPolicy
-    from footdrake.planning.candidates import make_candidates
-    from footdrake.planning.transition import initial_state
-    from footdrake.terrain.builtin import get_builtin, training_terrain_names
 
     model = load_model(model_path or default_model_path())
     policy = ValueFunctionPolicy(model, "proposed")
-    states = []
-    for name in training_terrain_names()[:4]:
-        t = get_builtin(name)
-        hm = model.perception.perceive(t, 0)
-        feet_xy = standing_feet_xy(np.asarray(t.start, float) + [0.3, 0.0], 0.0, model.crawl)
-        p = np.c_[feet_xy, hm.height_at(feet_xy)]
-        states.append((initial_state(p, 0.0, model.crawl, CRAWL_ORDER[0]), hm,
-                       np.asarray(t.goal, float)))
+    demos = load_demos(default_demos_path())
+    maps, problems = {}, []
+    for d in demos.demonstrations:
+        key = (d.terrain.name, d.height_map_seed)
+        if key not in maps:
+            maps[key] = demos.height_map(d)
+            policy.prepare(maps[key])
+        problems.append((d.state, maps[key], np.asarray(d.goal_xy, float)))
+    return policy, model, problems
+
+
+def _time_decision(policy, model, problem, cfg: CandidateConfig) -> float:
+    """Wall time [s] of one decision: the candidates and the eq. 4 argmax."""
+    from footdrake.planning.candidates import make_candidates
+
+    state, hm, goal = problem
+    t0 = time.perf_counter()
+    c = make_candidates(state, hm, model.crawl, cfg)
+    policy.choose(state, c, hm, goal)
+    return time.perf_counter() - t0
+
+
+def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
+    """Median ``proposed`` decision time [ms] on the bundled demonstrations' states (mid-walk
+    states of the training terrains, each on its perceived map), for square candidate
+    grids of each size, one BLAS thread as in a walk.  Back to back, so the planner's code
+    and data stay in the caches; inside a walk the physics between two decisions evicts
+    them, and the walk's decision_latencies_s are higher (README: Speed)."""
+    policy, model, problems = _decision_problems(model_path)
+    half = 0.5 * (model.candidates.grid_x - 1) * model.candidates.spacing_x
     out = {}
-    for g in grids:
-        cfg = CandidateConfig.square(g, 0.5 * (model.candidates.grid_x - 1)
-                                     * model.candidates.spacing_x)
-        times = []
-        for _ in range(max(repeats, 1) * 5):
-            for s, hm, goal in states:
-                t0 = time.perf_counter()
-                c = make_candidates(s, hm, model.crawl, cfg)
-                policy.choose(s, c, hm, goal)
-                times.append(time.perf_counter() - t0)
-        out[g * g] = _stats(np.array(times) * 1e3)
+    with _one_blas_thread():
+        for g in grids:
+            cfg = CandidateConfig.square(g, half)
+            for p in problems:  # once untimed: the first call of each size builds caches
+                _time_decision(policy, model, p, cfg)
+            times = [_time_decision(policy, model, p, cfg)
+                     for _ in range(max(repeats, 1)) for p in problems]
+            out[g * g] = _stats(np.array(times) * 1e3)
     return out
+
+
+def _one_blas_thread():
+    """BLAS on one thread, as simulate_walk runs (scipy's own OpenBLAS loaded first)."""
+    import scipy.ndimage  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def ik_timings(samples: int) -> tuple[dict, dict, dict]:
@@ -153,6 +178,26 @@ def ik_timings(samples: int) -> tuple[dict, dict, dict]:
         cf.append(time.perf_counter() - t0)
     return (_stats(np.array(default.solve_times) * 1e3),
             _stats(np.array(snopt.solve_times) * 1e3), _stats(np.array(cf) * 1e6))
+
+
+def prepare_timings(model_path, repeats: int, terrain_name: str = "terrain1") -> dict:
+    """Time [ms] of ``proposed``'s prepare on a fresh perceived map (the per-map layers
+    the FootholdPlanner builds once per run)."""
+    from footdrake.learning.model import default_model_path, load_model
+    from footdrake.learning.policies import ValueFunctionPolicy
+    from footdrake.terrain.builtin import resolve_terrain
+
+    model = load_model(model_path or default_model_path())
+    policy = ValueFunctionPolicy(model, "proposed")
+    terrain = resolve_terrain(terrain_name)
+    times = []
+    with _one_blas_thread():
+        for k in range(max(repeats, 1)):
+            hm = model.perception.perceive(terrain, k)
+            t0 = time.perf_counter()
+            policy.prepare(hm)
+            times.append(time.perf_counter() - t0)
+    return _stats(np.array(times) * 1e3)
 
 
 def training_timings(demos_path, repeats: int,
@@ -208,6 +253,7 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
             f"closed loop {closed[-1]:.1f}x real time")
     n_candidates = CandidateConfig().count
     by_n = decision_latency_by_candidates(model, cfg.candidate_grids, cfg.repeats)
+    prepare_ms = prepare_timings(model, cfg.repeats)
     ik_ms, ik_snopt_ms, cf_us = ik_timings(cfg.ik_samples)
     train_s, qp1, qp10, qp_size = training_timings(demos, cfg.repeats, cfg.qp_scale_up)
     jobs1 = [eval_throughput(cfg.eval_runs, cfg.eval_sim_time, 1) for _ in range(1)]
@@ -220,6 +266,7 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
         "closed_over_plant": _stats(np.array(closed) / np.array(plant)),
         "decision_latency_ms": _stats(np.array(lat) * 1e3),
         "decision_latency_ms_by_candidates": {str(k): v for k, v in by_n.items()},
+        "prepare_ms": prepare_ms,
         "ik_solve_ms": ik_ms,
         "ik_solve_ms_snopt": ik_snopt_ms,
         "ik_solve_ms_in_walk": _stats(np.array(iks) * 1e3),
@@ -259,7 +306,8 @@ def format_table(result: dict) -> str:
              row(f"decision latency, proposed, {result['n_candidates']} candidates",
                  d["decision_latency_ms"], "ms")]
     for n, s in d["decision_latency_ms_by_candidates"].items():
-        lines.append(row(f"  decision latency, {n} candidates", s, "ms"))
+        lines.append(row(f"  back to back, {n} candidates", s, "ms"))
+    lines.append(row("per-map layers (prepare, once per run)", d["prepare_ms"], "ms"))
     lines += [row("Drake IK solve (NLopt, the default)", d["ik_solve_ms"], "ms"),
               row("Drake IK solve (SNOPT)", d["ik_solve_ms_snopt"], "ms"),
               row("Drake IK solve inside the walk", d["ik_solve_ms_in_walk"], "ms"),

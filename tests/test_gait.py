@@ -99,3 +99,29 @@ def test_candidates_grid_and_nominal_policy():
     assert c.reachable[c.nominal_index], "the nominal foothold on flat ground is reachable"
     assert 0 < c.reachable.mean() < 1, "the grid should reach past the leg's workspace"
     assert NominalPolicy().choose(s, c, hm, np.array([2.0, 0.0])) == c.nominal_index
+
+
+def test_one_state_body_pose_equals_the_batch_one():
+    from footdrake.gait.crawl import body_xy_in_support
+
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        feet = rng.normal(0.0, 0.1, (4, 3))
+        leg = int(rng.integers(4))
+        margin = float(rng.choice([0.0, 0.01, 0.03, 0.2]))
+        one = body_xy_in_support(feet, leg, margin)
+        batch = body_xy_in_support(feet[None], np.array([leg]), margin)[0]
+        np.testing.assert_allclose(one, batch, atol=1e-12, err_msg=(
+            "the plain-float path for one state must give the batch path's body position"))
+
+
+def test_margin_wider_than_the_inradius_puts_the_body_at_the_incentre():
+    from footdrake.gait.crawl import body_xy_in_support
+
+    feet = np.zeros((4, 3))
+    feet[[1, 2, 3], :2] = TRI * 0.01  # the 3-4-5 triangle at 1 cm scale: inradius 1 cm
+    feet[0, :2] = [0.5, 0.5]  # the swing leg, far away: the centroid lies outside
+    for p_WF in (feet, feet[None]):
+        xy = np.reshape(body_xy_in_support(p_WF, 0, 0.05), 2)
+        np.testing.assert_allclose(xy, [0.01, 0.01], atol=1e-12, err_msg=(
+            "with the margin above the inradius the body goes to the incentre"))

@@ -200,6 +200,11 @@ def step_edge_distance(height_map: HeightMap, xy: np.ndarray, radius: float,
     return d
 
 
+def prepare_step_edges(height_map: HeightMap, radius: float, threshold: float) -> None:
+    """Builds the per-map layers step_edge_distance reads for this radius and threshold."""
+    _near_step_edges(height_map, threshold, radius)
+
+
 def _step_jumps(height_map: HeightMap, threshold: float) -> tuple[np.ndarray, np.ndarray]:
     """Where the padded grid's height jumps by more than ``threshold`` (made once per map):
     between columns, (ny + 2, nx + 1), and between rows, (ny + 1, nx + 2)."""

@@ -24,12 +24,16 @@ import weakref
 
 import numpy as np
 
-from footdrake.learning.features import LINEAR_FEATURE_NAMES, linear_features
+from footdrake.learning.features import (
+    LINEAR_FEATURE_NAMES,
+    linear_features,
+    prepare_step_edges,
+)
 from footdrake.learning.model import VARIANTS, Model, ranking_features
 from footdrake.learning.template_layer import TemplateScoreLayer, template_scores
 from footdrake.learning.templates import TemplateLibrary
 from footdrake.planning.candidates import Candidates
-from footdrake.planning.reward import reward
+from footdrake.planning.reward import prepare_reward_layers, reward
 from footdrake.planning.state import RobotState
 from footdrake.robot.model import FOOT_RADIUS
 from footdrake.terrain.heightmap import HeightMap
@@ -58,8 +62,11 @@ class RankingPolicy:
         self._layers = _Layers(model, model.templates, self._w_templates)
 
     def prepare(self, height_map: HeightMap) -> None:
-        """Computes the template scores for every cell of ``height_map`` (once per map)."""
+        """Computes the template scores for every cell of ``height_map`` (once per map) and
+        the step-edge layers of the foothold features."""
         self._layers.prepare(height_map)
+        cfg = self.model.feature_config
+        prepare_step_edges(height_map, 0.5 * cfg.large_size, cfg.edge_threshold)
 
     def scores(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
@@ -98,8 +105,9 @@ class ValueFunctionPolicy:
 
     def prepare(self, height_map: HeightMap) -> None:
         """Computes the template part of V-hat for every cell of ``height_map`` (once per
-        map; nothing to do for lee2006)."""
+        map; none for lee2006) and the map layers the reward reads."""
         self._layers.prepare(height_map)
+        prepare_reward_layers(height_map, self.model.reward_weights)
 
     def scores(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:

@@ -23,7 +23,11 @@ import numpy as np
 
 from footdrake.fastmath import clip_inplace
 from footdrake.gait.crawl import CrawlConfig
-from footdrake.learning.features import feet_goal_distance, step_edge_distance
+from footdrake.learning.features import (
+    feet_goal_distance,
+    prepare_step_edges,
+    step_edge_distance,
+)
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.robot.kinematics import foot_reachable
 from footdrake.terrain.heightmap import HeightMap
@@ -64,6 +68,14 @@ class RewardWeights:
     """Terrain under the swing path counts as an obstacle when it is this much higher than
     the lower end of the path [m]: above the perception noise (2 mm std per cell, so the
     highest of ~50 cells under a path is ~5 mm up on flat ground)."""
+
+
+def prepare_reward_layers(height_map: HeightMap, weights: RewardWeights | None = None) -> None:
+    """Builds the per-map layers the reward reads (HeightMap.derived: the swing corridor's
+    max-filtered map, the step-edge layers), so that a run's first decision does not."""
+    w = weights or RewardWeights()
+    height_map.max_filtered(w.swing_half_width)
+    prepare_step_edges(height_map, w.edge_clearance, w.edge_threshold)
 
 
 def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: StateBatch,

@@ -1,0 +1,150 @@
+"""The decision's fast paths agree with the plain computations they replace: the
+per-map template-score layer, the step-edge layers, the per-coordinate height look-ups,
+the in-place clipping, and the planner preparing its policy once per map."""
+
+import numpy as np
+import pytest
+
+from footdrake.fastmath import clip_inplace
+from footdrake.gait.crawl import CRAWL_ORDER, standing_feet_xy
+from footdrake.learning.features import _edge_distance_windows, step_edge_distance
+from footdrake.learning.model import default_model_path, load_model
+from footdrake.learning.policies import RankingPolicy, ValueFunctionPolicy
+from footdrake.learning.template_layer import TemplateScoreLayer, template_scores
+from footdrake.planning.candidates import make_candidates
+from footdrake.planning.transition import initial_state
+from footdrake.robot.model import FOOT_RADIUS
+from footdrake.terrain.builtin import get_builtin, training_terrain_names
+from footdrake.terrain.heightmap import HeightMap
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(default_model_path())
+
+
+@pytest.fixture(scope="module")
+def scene(model):
+    """A training terrain's perceived map (cut to 1 m so the layers build fast), a state on
+    it and its candidates."""
+    t = get_builtin(training_terrain_names()[1])
+    full = model.perception.perceive(t, 3)
+    hm = HeightMap(full.origin, full.resolution, full.heights[:, :100])
+    feet_xy = standing_feet_xy(np.asarray(t.start, float) + [0.35, 0.0], 0.1, model.crawl)
+    p = np.c_[feet_xy, hm.height_at(feet_xy)]
+    state = initial_state(p, 0.1, model.crawl, CRAWL_ORDER[0])
+    return hm, state, make_candidates(state, hm, model.crawl, model.candidates), \
+        np.asarray(t.goal, float)
+
+
+def test_template_layer_equals_the_direct_similarities(model, scene):
+    hm, _, c, _ = scene
+    w = np.random.default_rng(0).normal(size=len(model.templates))
+    layer = TemplateScoreLayer.build(model.templates, hm, model.template_config, w, FOOT_RADIUS)
+    direct = model.templates.features(hm, c.p_WF, model.template_config) @ w
+    got = layer.lookup(c.p_WF)
+    assert got is not None, "candidates rest at their cells' support heights: covered"
+    np.testing.assert_allclose(got, direct, rtol=0, atol=1e-12, err_msg=(
+        "the layer must hold w . k at each candidate's cell"))
+    # A foothold off its support height, or off the grid, is not covered: computed directly.
+    off = c.p_WF.copy()
+    off[0, 2] += 0.003
+    assert layer.lookup(off) is None
+    outside = c.p_WF.copy()
+    outside[0, :2] = hm.origin - 1.0
+    assert layer.lookup(outside) is None
+    for p in (off, outside):
+        np.testing.assert_allclose(
+            template_scores(model.templates, hm, p, model.template_config, w, layer),
+            model.templates.features(hm, p, model.template_config) @ w, atol=1e-12)
+    # A layer of another map is never read, even where the footholds would match it.
+    other = HeightMap(hm.origin, hm.resolution, np.flipud(hm.heights).copy())
+    np.testing.assert_allclose(
+        template_scores(model.templates, other, c.p_WF, model.template_config, w, layer),
+        model.templates.features(other, c.p_WF, model.template_config) @ w, atol=1e-12)
+
+
+@pytest.mark.parametrize("variant", ["proposed", "lee2006", "ranking"])
+def test_prepared_policies_score_as_unprepared_ones(model, scene, variant):
+    hm, state, c, goal = scene
+    make = (lambda: RankingPolicy(model)) if variant == "ranking" else \
+        (lambda: ValueFunctionPolicy(model, variant))
+    plain, prepared = make(), make()
+    prepared.prepare(hm)
+    a = plain.scores(state, c, hm, goal)
+    b = prepared.scores(state, c, hm, goal)
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9, err_msg=(
+        f"{variant}: preparing the map must not change a score"))
+    assert prepared.choose(state, c, hm, goal) == plain.choose(state, c, hm, goal)
+
+
+def _random_step_map(rng, shape=(14, 17)):
+    h = (rng.random(shape) < 0.2) * 0.03 + rng.normal(0.0, 0.002, shape)
+    return HeightMap(np.array([0.3, -0.1]), 0.01, h)
+
+
+def test_step_edge_distance_equals_the_per_point_windows():
+    rng = np.random.default_rng(5)
+    for trial in range(150):
+        hm = _random_step_map(rng)
+        n = int(rng.integers(1, 40))
+        xy = hm.origin + rng.uniform(-0.12, 0.3, (n, 2))  # some outside the grid
+        if trial % 2:  # a tight cluster, as a candidate grid is
+            xy = xy[:1] + rng.normal(0.0, 0.01, xy.shape)
+        radius = float(rng.choice([0.02, 0.04, 0.06]))
+        c = hm.cell_index(xy).astype(np.int64)
+        k = int(np.ceil(radius / hm.resolution)) + 1
+        ref = np.minimum(_edge_distance_windows(hm, xy, c, k, 0.012), radius)
+        np.testing.assert_allclose(step_edge_distance(hm, xy, radius, 0.012), ref, rtol=0,
+                                   atol=1e-12, err_msg="the layered edge distance is exact")
+
+
+def test_heights_at_and_segment_maxima_broadcast():
+    rng = np.random.default_rng(2)
+    hm = _random_step_map(rng)
+    xy = hm.origin + rng.uniform(-0.1, 0.3, (40, 2))
+    np.testing.assert_array_equal(hm.heights_at(xy[:, 0], xy[:, 1]), hm.height_at(xy))
+    assert hm.height_at(xy[0]) == hm.height_at(xy[:1])[0], "one point, as in a batch"
+    a = xy[0]
+    np.testing.assert_array_equal(hm.max_along_segments(a, xy, 0.02),
+                                  hm.max_along_segments(np.broadcast_to(a, xy.shape), xy, 0.02))
+
+
+def test_clip_inplace():
+    a = np.array([-2.0, 0.5, 3.0])
+    out = clip_inplace(a, -1.0, 1.0)
+    assert out is a and a.tolist() == [-1.0, 0.5, 1.0], "arrays are clipped in place"
+    assert clip_inplace(5.0, 0.0, 1.0) == 1.0 and clip_inplace(np.float64(-3), 0, 1) == 0
+
+
+def test_planner_prepares_its_policy_once_for_its_map():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from footdrake.planning.planner_system import FootholdPlanner
+    from footdrake.planning.step_planner import PlannerState, PlanningProblem, standing_plan
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import AddQuadruped
+
+    class Recording:
+        name = "recording"
+
+        def __init__(self):
+            self.maps = []
+
+        def prepare(self, height_map):
+            self.maps.append(height_map)
+
+        def choose(self, state, candidates, height_map, goal_xy):
+            return candidates.nominal_index
+
+    sim = SimConfig()
+    plant = MultibodyPlant(0.001)
+    model_instance = AddQuadruped(plant, sim.plant)
+    plant.Finalize()
+    hm = HeightMap(np.zeros(2), 0.01, np.zeros((10, 10)))
+    policy = Recording()
+    feet = np.zeros((4, 3))
+    FootholdPlanner(plant, model_instance, policy,
+                    PlanningProblem(hm, np.ones(2), sim.crawl, sim.candidates),
+                    PlannerState(standing_plan(feet, np.zeros(3), np.zeros(3), 0.0, 1.0)), 0.44)
+    assert policy.maps == [hm], "prepare is called once, with the problem's map"
