@@ -130,20 +130,22 @@ def _time_decision(policy, model, problem, cfg: CandidateConfig) -> float:
 def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
     """Median ``proposed`` decision time [ms] on the bundled demonstrations' states (mid-walk
     states of the training terrains, each on its perceived map), for square candidate
-    grids of each size, one BLAS thread as in a walk.  Back to back, so the planner's code
+    grids of each size and the model's own grid, one BLAS thread as in a walk.  Back to back, so the planner's code
     and data stay in the caches; inside a walk the physics between two decisions evicts
     them, and the walk's decision_latencies_s are higher (README: Speed)."""
     policy, model, problems = _decision_problems(model_path)
     half = 0.5 * (model.candidates.grid_x - 1) * model.candidates.spacing_x
     out = {}
+    # The squares, and the walk's own grid (15 x 9 by default) to compare with the walk.
+    configs = sorted([CandidateConfig.square(g, half) for g in grids] + [model.candidates],
+                     key=lambda c: c.count)
     with _one_blas_thread():
-        for g in grids:
-            cfg = CandidateConfig.square(g, half)
+        for cfg in configs:
             for p in problems:  # once untimed: the first call of each size builds caches
                 _time_decision(policy, model, p, cfg)
             times = [_time_decision(policy, model, p, cfg)
                      for _ in range(max(repeats, 1)) for p in problems]
-            out[g * g] = _stats(np.array(times) * 1e3)
+            out[cfg.count] = _stats(np.array(times) * 1e3)
     return out
 
 

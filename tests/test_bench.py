@@ -21,7 +21,7 @@ def test_bench_quick_writes_every_key(run_cli, tmp_path):
         assert result[k] > 0, f"{k} should be positive, got {result[k]}"
     assert result["n_candidates"] >= 100
     assert "closed-loop real-time factor" in p.stdout, "the readable table is printed"
-    assert set(result["details"]["decision_latency_ms_by_candidates"]) == {"25", "100"}
+    assert set(result["details"]["decision_latency_ms_by_candidates"]) == {"25", "100", "135"}
 
 
 def test_bench_rejects_an_output_in_a_missing_folder(run_cli, tmp_path):
