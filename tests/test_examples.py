@@ -1,0 +1,34 @@
+"""The examples, each with a short duration (the layer above the command line)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _run(script, *args, cwd):
+    return subprocess.run([sys.executable, str(EXAMPLES / script), *map(str, args)],
+                          capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+def test_walk_terrain_example_walks_and_saves_a_recording(tmp_path):
+    p = _run("walk_terrain.py", "--max-sim-time", 2.0, "--html", "w.html", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    record = json.loads(p.stdout[:p.stdout.rindex("}") + 1])
+    assert record["policy"] == "proposed" and record["terrain"] == "terrain1", \
+        "the example walks a test terrain with the proposed policy by default"
+    html = (tmp_path / "w.html").read_text()
+    assert "<html" in html.lower() and len(html) > 10_000, "a self-contained recording"
+
+
+def test_decision_latency_example_times_the_three_ways(tmp_path):
+    p = _run("decision_latency.py", "--time", 2.5, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    lines = p.stdout.splitlines()
+    values = {line.rsplit(None, 1)[0].strip(): float(line.rsplit(None, 1)[1])
+              for line in lines[1:]}
+    assert set(values) == {"in the walk", "replayed back to back",
+                           "replayed after a step of physics"}, p.stdout
+    assert all(0.0 < v < 100.0 for v in values.values()), f"implausible times: {values}"
