@@ -130,9 +130,10 @@ def _time_decision(policy, model, problem, cfg: CandidateConfig) -> float:
 def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
     """Median ``proposed`` decision time [ms] on the bundled demonstrations' states (mid-walk
     states of the training terrains, each on its perceived map), for square candidate
-    grids of each size and the model's own grid, one BLAS thread as in a walk.  Back to back, so the planner's code
-    and data stay in the caches; inside a walk the physics between two decisions evicts
-    them, and the walk's decision_latencies_s are higher (README: Speed)."""
+    grids of each size and the model's own grid, one BLAS thread as in a walk.  Back to
+    back, so the planner's code and data stay in the caches; inside a walk the physics
+    between two decisions evicts them, and the walk's decision_latencies_s are higher
+    (README: Performance, "The decision")."""
     policy, model, problems = _decision_problems(model_path)
     half = 0.5 * (model.candidates.grid_x - 1) * model.candidates.spacing_x
     out = {}

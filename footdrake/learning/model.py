@@ -148,9 +148,16 @@ class LinearValue:
         """V for feature rows phi (n, k): (n,)."""
         return np.asarray(phi, float) @ self._w + self._c
 
-    def raw_weights(self) -> tuple[np.ndarray, float]:
-        """(w (k,), c) with V(s) = phi(s) . w + c in raw feature units (a copy of w)."""
-        return self._w.copy(), self._c
+    def tail_weights(self, k: int) -> np.ndarray:
+        """The raw-unit weights of the features after the first ``k`` (a copy)."""
+        return self._w[k:].copy()
+
+    def from_parts(self, phi_head: np.ndarray, tail: np.ndarray) -> np.ndarray:
+        """V from the first k features phi_head (n, k) and the rest's weighted sum ``tail``
+        (n,) = phi_tail . tail_weights(k), computed elsewhere (the policies read it from a
+        per-map layer): phi_head . w_head + tail + c."""
+        phi_head = np.asarray(phi_head, float)
+        return (phi_head @ self._w[:phi_head.shape[-1]] + self._c) + tail
 
     @staticmethod
     def from_estimator(est: Eq7ValueFunction, names) -> "LinearValue":

@@ -95,11 +95,10 @@ class ValueFunctionPolicy:
         self.model = model
         self.variant = variant
         self.name = variant
-        # V-hat = phi . w + c (model.value_features: the linear features, then for
-        # "proposed" the templates at the last-placed foot).
-        w, self._c = model.values[variant].raw_weights()
-        k = len(LINEAR_FEATURE_NAMES)
-        self._w_linear, self._w_templates = w[:k], w[k:]
+        # phi = the linear features, then for "proposed" the templates at the last-placed
+        # foot (model.value_features); the templates' weighted sum comes from template_scores.
+        self._value = model.values[variant]
+        self._w_templates = self._value.tail_weights(len(LINEAR_FEATURE_NAMES))
         self._templates = model.templates if variant == "proposed" else None
         self._layers = _Layers(model, self._templates or _NO_TEMPLATES, self._w_templates)
 
@@ -117,18 +116,18 @@ class ValueFunctionPolicy:
         nxt = candidates.next_states.take(idx)
         r = reward(state, candidates.p_WF[idx], nxt, candidates.reachable[idx], goal_xy,
                    height_map, m.crawl, m.reward_weights)
-        v = linear_features(nxt, goal_xy, height_map) @ self._w_linear + self._c
+        tail = 0.0
         if self._templates is not None and len(self._templates):
-            v = v + template_scores(self._templates, height_map, nxt.p_WF_moved,
-                                    m.template_config, self._w_templates,
-                                    self._layers.get(height_map))
-        return r + m.gamma * v
+            tail = template_scores(self._templates, height_map, nxt.p_WF_moved,
+                                   m.template_config, self._w_templates,
+                                   self._layers.get(height_map))
+        return r + m.gamma * self._value.from_parts(linear_features(nxt, goal_xy, height_map),
+                                                    tail)
 
     def choose(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray) -> int:
         idx = _pool(candidates)
         return int(idx[np.argmax(self.scores(state, candidates, height_map, goal_xy, idx))])
-
 
 
 class _Layers:
