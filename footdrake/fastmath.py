@@ -1,4 +1,11 @@
-"""Small numpy helpers for the decision's hot path, where a call's fixed cost dominates."""
+"""Small numpy helpers for the decision's hot path, where a call's fixed cost dominates.
+
+Inside a walk each decision starts with cold caches (the physics ran in between), and
+then every *distinct* numpy function it calls costs several microseconds to bring back,
+beyond its own work (README: Performance, "The decision").  So the hot path keeps to a
+small set: ufuncs and their ``reduce``, indexing, ``empty``/``concatenate``/``where``;
+no einsum, ``np.clip``, ``np.stack``, ``np.full`` or shape helpers.
+"""
 
 from __future__ import annotations
 
@@ -11,4 +18,4 @@ def clip_inplace(a, lo, hi):
     on the arrays of one decision (hundreds of elements)."""
     if isinstance(a, np.ndarray) and a.ndim:
         return np.maximum(np.minimum(a, hi, out=a), lo, out=a)
-    return np.clip(a, lo, hi)
+    return min(max(a, lo), hi)

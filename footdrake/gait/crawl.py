@@ -87,7 +87,7 @@ def _edges(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _sq(v: np.ndarray) -> np.ndarray:
     """Squared norms over the last axis (faster than np.linalg.norm on small arrays)."""
-    return np.einsum("...i,...i->...", v, v)
+    return np.add.reduce(v * v, -1)
 
 
 def _twice_signed_area(e: np.ndarray) -> np.ndarray:
@@ -109,7 +109,7 @@ def triangle_incenter(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     e, length = _edges(tri)
     # Each vertex is weighted by the length of the side opposite it (edge i + 1).
     p = np.maximum(length.sum(-1), 1e-12)
-    center = np.einsum("...k,...ki->...i", length[..., _NEXT], tri) / p[..., None]
+    center = np.add.reduce(length[..., _NEXT, None] * tri, -2) / p[..., None]
     return center, np.abs(_twice_signed_area(e)) / p
 
 
@@ -145,7 +145,7 @@ def closest_point_in_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     r = p[..., None, :] - tri
     inside = (_inward_cross(e, r) >= 0).all(-1) & (_twice_signed_area(e) != 0)
     # The nearest point of each edge, then the nearest edge (the first one on ties).
-    t = clip_inplace(np.einsum("...i,...i->...", r, e) / np.maximum(_sq(e), 1e-12), 0, 1)
+    t = clip_inplace(np.add.reduce(r * e, -1) / np.maximum(_sq(e), 1e-12), 0, 1)
     q = tri + t[..., None] * e
     k = _sq(p[..., None, :] - q).argmin(-1)
     q = q.reshape(-1, 3, 2)
@@ -249,7 +249,7 @@ def nominal_foothold_xy(p_WF: np.ndarray, yaw, leg, cfg: CrawlConfig) -> np.ndar
     stride per step, so every foot then stays within +-3/8 stride of its hip.
     """
     c = np.asarray(p_WF, float)[..., :2].sum(-2) * 0.25  # centroid of the four feet
-    if np.ndim(leg) == 0 and np.ndim(yaw) == 0:
+    if not isinstance(leg, np.ndarray) and not isinstance(yaw, np.ndarray):
         # One state (every planner decision): scalar arithmetic, no batch machinery.
         fx = float(p_BH[leg, 0]) + 0.625 * cfg.stride
         fy = math.copysign(cfg.stance_width, float(p_BH[leg, 1]))

@@ -20,6 +20,7 @@ shared with the reward of section III.A (planning/reward.py).
 """
 
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,9 +126,17 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
     sq = off * off
     ext = np.sqrt(sq.sum(-1).max(-1)) / (THIGH_LENGTH + SHANK_LENGTH)
     hip_off = (sq[..., 0] + sq[..., 1]).sum(-1) * 0.25
-    return np.stack([-feet_d, -body_d, margin, np.abs(rpy[:, 0]), np.abs(rpy[:, 1]),
-                     z.max(-1) - z.min(-1), _body_clearance(p_WB, R, height_map), ext,
-                     hip_off], -1)
+    phi = np.empty((len(p_WB), len(LINEAR_FEATURE_NAMES)))
+    phi[:, 0] = -feet_d
+    phi[:, 1] = -body_d
+    phi[:, 2] = margin
+    phi[:, 3] = np.abs(rpy[:, 0])
+    phi[:, 4] = np.abs(rpy[:, 1])
+    phi[:, 5] = z.max(-1) - z.min(-1)
+    phi[:, 6] = _body_clearance(p_WB, R, height_map)
+    phi[:, 7] = ext
+    phi[:, 8] = hip_off
+    return phi
 
 
 def feet_goal_distance(p_WF: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
@@ -171,27 +180,28 @@ def step_edge_distance(height_map: HeightMap, xy: np.ndarray, radius: float,
     all of them are gathered once and the distances to them computed for every point; for
     scattered points a window of cells around each point is examined instead.
     """
-    xy = np.atleast_2d(np.asarray(xy, float))[..., :2]
+    xy = np.asarray(xy, float).reshape(-1, 2)
     n = len(xy)
-    d = np.full(n, float(radius))
+    d = np.empty(n)
+    d[:] = radius
     if n == 0:
         return d
     ny, nx = height_map.heights.shape
     c = height_map.cell_index(xy).astype(np.int64)  # (n, 2) each point's cell
     # Outside the padded grid no edge lies, so the nearest padded cell is as near to every
     # edge as the point itself (up to a cell, which _near_step_edges allows for).
-    near = _near_step_edges(height_map, threshold, radius)[np.clip(c[:, 1], -1, ny) + 1,
-                                                            np.clip(c[:, 0], -1, nx) + 1]
-    if not near.any():
+    near = _near_step_edges(height_map, threshold, radius)[
+        np.maximum(np.minimum(c[:, 1], ny), -1) + 1, np.maximum(np.minimum(c[:, 0], nx), -1) + 1]
+    idx = near.nonzero()[0]
+    if idx.size == 0:
         return d
-    idx = np.flatnonzero(near)
     if idx.size < n:
         xy, c = xy[idx], c[idx]
     res = height_map.resolution
-    k = int(np.ceil(radius / res)) + 1
+    k = math.ceil(radius / res) + 1
     lo = c.min(0) - k
     hi = c.max(0) + k
-    if np.prod(hi - lo + 1) <= max(4096, len(xy) * (2 * k + 1) ** 2):
+    if (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) <= max(4096, len(xy) * (2 * k + 1) ** 2):
         ex, ey = _edge_segments(height_map, lo, hi, threshold)
         near_d = _distance_to_segments(xy, ex, ey, res)
     else:
@@ -275,10 +285,14 @@ def _edge_segments(height_map: HeightMap, lo: np.ndarray, hi: np.ndarray, thresh
     x = height_map.origin[0] + ix * res
     y = height_map.origin[1] + iy * res
     jx, jy = _step_jumps(height_map, threshold)
-    r, j = np.nonzero(jx[iy[0] + 1:iy[-1] + 2, ix[0] + 1:ix[-1] + 1])
-    vertical = np.stack([x[j] + 0.5 * res, y[r]], -1)
-    r, j = np.nonzero(jy[iy[0] + 1:iy[-1] + 1, ix[0] + 1:ix[-1] + 2])
-    horizontal = np.stack([x[j], y[r] + 0.5 * res], -1)
+    r, j = jx[iy[0] + 1:iy[-1] + 2, ix[0] + 1:ix[-1] + 1].nonzero()
+    vertical = np.empty((len(r), 2))
+    vertical[:, 0] = x[j] + 0.5 * res
+    vertical[:, 1] = y[r]
+    r, j = jy[iy[0] + 1:iy[-1] + 1, ix[0] + 1:ix[-1] + 2].nonzero()
+    horizontal = np.empty((len(r), 2))
+    horizontal[:, 0] = x[j]
+    horizontal[:, 1] = y[r] + 0.5 * res
     return vertical, horizontal
 
 
@@ -286,7 +300,8 @@ def _distance_to_segments(xy: np.ndarray, vertical: np.ndarray, horizontal: np.n
                           res: float) -> np.ndarray:
     """(n,) distance from points to the nearest of the unit-cell segments (inf if none)."""
     half = 0.5 * res
-    best = np.full(len(xy), np.inf)
+    best = np.empty(len(xy))
+    best[:] = np.inf
     if len(vertical):
         dx = np.abs(xy[:, None, 0] - vertical[None, :, 0])
         dy = np.maximum(np.abs(xy[:, None, 1] - vertical[None, :, 1]) - half, 0.0)

@@ -43,7 +43,7 @@ _NO_TEMPLATES = TemplateLibrary({})
 
 def _pool(candidates: Candidates) -> np.ndarray:
     """Indices the argmax runs over: the reachable candidates, or all if none is."""
-    idx = np.flatnonzero(candidates.reachable)
+    idx = candidates.reachable.nonzero()[0]
     return idx if idx.size else np.arange(len(candidates))
 
 
@@ -83,7 +83,7 @@ class RankingPolicy:
     def choose(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray) -> int:
         idx = _pool(candidates)
-        return int(idx[np.argmax(self.scores(state, candidates, height_map, goal_xy, idx))])
+        return int(idx[self.scores(state, candidates, height_map, goal_xy, idx).argmax()])
 
 
 class ValueFunctionPolicy:
@@ -127,7 +127,7 @@ class ValueFunctionPolicy:
     def choose(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray) -> int:
         idx = _pool(candidates)
-        return int(idx[np.argmax(self.scores(state, candidates, height_map, goal_xy, idx))])
+        return int(idx[self.scores(state, candidates, height_map, goal_xy, idx).argmax()])
 
 
 class _Layers:

@@ -70,7 +70,7 @@ class TemplateScoreLayer:
         if not ((c >= 0).all() and (c[:, 0] < nx).all() and (c[:, 1] < ny).all()):
             return None
         flat = c[:, 1].astype(np.intp) * nx + c[:, 0].astype(np.intp)
-        if not np.array_equal(self.foot_z.ravel()[flat], p_WF[:, 2]):
+        if not (self.foot_z.ravel()[flat] == p_WF[:, 2]).all():
             return None
         return self.score.ravel()[flat]
 
@@ -80,7 +80,7 @@ def template_scores(library: TemplateLibrary, height_map: HeightMap, p_WF: np.nd
                     layer: TemplateScoreLayer | None = None) -> np.ndarray:
     """w . k(P(f), T) for footholds p_WF (n, 3): (n,), read from ``layer`` when it belongs to
     ``height_map`` and covers them, else computed from the patches."""
-    p = np.atleast_2d(np.asarray(p_WF, float))
+    p = np.asarray(p_WF, float).reshape(-1, 3)
     if layer is not None and layer.height_map is height_map:
         s = layer.lookup(p)
         if s is not None:

@@ -87,7 +87,7 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
     and unreachable terms are 0/1 indicators; ``fall_risk`` is in [0, 1].
     """
     w = weights or RewardWeights()
-    p = np.atleast_2d(np.asarray(candidates_p_WF, float))
+    p = np.asarray(candidates_p_WF, float).reshape(-1, 3)
     n = len(p)
     goal = np.asarray(goal_xy, float)[:2]
     leg = int(state.swing_leg)
@@ -114,11 +114,11 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
     obstacle = top > np.minimum(a[2], p[:, 2]) + w.swing_obstacle_tolerance
     # Only candidates whose path crosses an obstacle need the apex test (often none).
     swing_collision = np.zeros(n)
-    k = np.flatnonzero(obstacle)
+    k = obstacle.nonzero()[0]
     if k.size:
-        pts_xy = a[None, None, :2] + _APEX_FRACTIONS * (p[k, None, :2] - a[:2])  # (k, 3, 2)
-        pts = np.concatenate([pts_xy, np.broadcast_to(apex_z[k, None, None], (k.size, 3, 1))],
-                             -1)
+        pts = np.empty((k.size, 3, 3))  # (k, 3 points, xyz)
+        pts[..., :2] = a[None, None, :2] + _APEX_FRACTIONS * (p[k, None, :2] - a[:2])
+        pts[..., 2] = apex_z[k, None]
         swing_collision[k] = ~leg_reachable(pts, leg, state.p_WB, state.rpy_WB).all(-1)
 
     edge = step_edge_distance(height_map, p[:, :2], w.edge_clearance, w.edge_threshold)

@@ -79,7 +79,8 @@ def leg_ik(p_BF: np.ndarray, leg, limits_margin: float = 0.05, reach_margin: flo
     (broadcast): (q (..., 3), reachable (...)).  The planner calls it for hundreds of points
     per decision, in one batch."""
     phi, t1, t2, d2, ok = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
-    q = np.stack([phi, t1, t2], -1)
+    q = np.empty(phi.shape + (3,))
+    q[..., 0], q[..., 1], q[..., 2] = phi, t1, t2
     return q, reach_ok(q, d2, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
 
 

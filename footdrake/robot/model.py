@@ -75,7 +75,8 @@ def leg_ik_angles(p_HF: np.ndarray, knee_sign: np.ndarray | float):
     (hip roll, hip pitch, knee, squared hip-to-foot distance, in reach), each (...)."""
     # One coordinate per contiguous array: ufuncs over strided views of (..., 3) run
     # several times slower (the planner calls this for hundreds of points per decision).
-    x, y, z = np.moveaxis(np.asarray(p_HF, dtype=float), -1, 0).copy()
+    p = np.asarray(p_HF, dtype=float)
+    x, y, z = p.transpose(p.ndim - 1, *range(p.ndim - 1)).copy()
     phi = np.arctan2(y, -z)
     r = np.hypot(y, z)
     d2 = x * x + r * r

@@ -85,7 +85,7 @@ class HeightMap:
         coordinate at a time: a (..., 2) layout (an inner loop of length 2) costs more than
         the arithmetic on these small arrays."""
         ny, nx = self.heights.shape
-        if np.ndim(ix) == 0 and np.ndim(iy) == 0:
+        if ix.ndim == 0 and iy.ndim == 0:
             return int((min(max(iy, -1), ny) + 1) * (nx + 2) + min(max(ix, -1), nx) + 1)
         ix = clip_inplace(ix, -1, nx)
         iy = clip_inplace(iy, -1, ny)
