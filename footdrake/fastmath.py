@@ -3,13 +3,25 @@
 Inside a walk each decision starts with cold caches (the physics ran in between), and
 then every *distinct* numpy function it calls costs several microseconds to bring back,
 beyond its own work (README: Performance, "The decision").  So the hot path keeps to a
-small set: ufuncs and their ``reduce``, indexing, ``empty``/``concatenate``/``where``;
-no einsum, ``np.clip``, ``np.stack``, ``np.full`` or shape helpers.
+small set: ufuncs and their ``reduce``, indexing and ``empty``; no einsum, ``np.where``,
+``np.clip``, ``np.stack``, ``np.concatenate``, ``np.full`` or shape helpers.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+
+def select(mask: np.ndarray, a: np.ndarray, b) -> np.ndarray:
+    """np.where(mask, a, b) for a mask over the leading axes of ``a`` (its shape's first
+    mask.ndim entries), ``b`` broadcast against ``a``: a new array, b's entries replaced by
+    a's where the mask holds (by index assignment, exact)."""
+    out = np.empty(a.shape)
+    out[...] = b
+    lead = mask.size
+    i = mask.reshape(-1).nonzero()[0]
+    out.reshape(lead, -1)[i] = a.reshape(lead, -1)[i]
+    return out
 
 
 def clip_inplace(a, lo, hi):

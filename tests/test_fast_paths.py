@@ -5,7 +5,7 @@ the in-place clipping, and the planner preparing its policy once per map."""
 import numpy as np
 import pytest
 
-from footdrake.fastmath import clip_inplace
+from footdrake.fastmath import clip_inplace, select
 from footdrake.gait.crawl import CRAWL_ORDER, standing_feet_xy
 from footdrake.learning.features import _edge_distance_windows, step_edge_distance
 from footdrake.learning.model import default_model_path, load_model
@@ -115,6 +115,16 @@ def test_clip_inplace():
     out = clip_inplace(a, -1.0, 1.0)
     assert out is a and a.tolist() == [-1.0, 0.5, 1.0], "arrays are clipped in place"
     assert clip_inplace(5.0, 0.0, 1.0) == 1.0 and clip_inplace(np.float64(-3), 0, 1) == 0
+
+
+def test_select_is_np_where_over_leading_axes():
+    rng = np.random.default_rng(1)
+    a, b = rng.normal(size=(6, 3, 3)), rng.normal(size=(3, 3))
+    mask = rng.random(6) < 0.5
+    np.testing.assert_array_equal(select(mask, a, b), np.where(mask[:, None, None], a, b))
+    m2 = rng.random((2, 3)) < 0.5
+    a2, b2 = rng.normal(size=(2, 3, 2)), rng.normal(size=(2, 3, 2))
+    np.testing.assert_array_equal(select(m2, a2, b2), np.where(m2[..., None], a2, b2))
 
 
 def test_planner_prepares_its_policy_once_for_its_map():

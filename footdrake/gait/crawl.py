@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.fastmath import clip_inplace
+from footdrake.fastmath import clip_inplace, select
 from footdrake.robot.model import LEGS, p_BH
 
 # Crawl sequence: each hind leg is followed by the front leg on the same side, which keeps
@@ -100,7 +100,7 @@ def _inward_cross(e: np.ndarray, r: np.ndarray) -> np.ndarray:
     """(..., 3) cross products of each edge e with the vector r from its start vertex to a
     point, signed so that they are positive when the point lies inside the triangle
     (degenerate triangles count as counter-clockwise)."""
-    orient = np.where(_twice_signed_area(e) < 0, -1.0, 1.0)
+    orient = 1.0 - 2.0 * (_twice_signed_area(e) < 0)  # -1 clockwise, +1 otherwise
     return orient[..., None] * (e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0])
 
 
@@ -150,7 +150,9 @@ def closest_point_in_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     k = _sq(p[..., None, :] - q).argmin(-1)
     q = q.reshape(-1, 3, 2)
     best = q[np.arange(len(q)), k.ravel()].reshape(k.shape + (2,))
-    return np.where(inside[..., None], p, best)
+    if p.shape != best.shape:
+        p = np.broadcast_to(p, best.shape)
+    return select(inside, p, best)
 
 
 def body_xy_in_support(p_WF: np.ndarray, swing_leg, margin: float) -> np.ndarray:
@@ -238,7 +240,10 @@ def body_pose_for_step(p_WF: np.ndarray, swing_leg, yaw, cfg: CrawlConfig):
     p_WF = np.asarray(p_WF, float)
     xy = body_xy_in_support(p_WF, swing_leg, cfg.stability_margin)
     z, rpy = body_height_and_tilt(p_WF, yaw, cfg)
-    return np.concatenate([xy, z[..., None]], -1), rpy
+    p_WB = np.empty(z.shape + (3,))
+    p_WB[..., :2] = xy
+    p_WB[..., 2] = z
+    return p_WB, rpy
 
 
 def nominal_foothold_xy(p_WF: np.ndarray, yaw, leg, cfg: CrawlConfig) -> np.ndarray:

@@ -81,6 +81,8 @@ FOOTHOLD_FEATURE_NAMES: tuple[str, ...] = (
 - ``nominal_distance``: distance (xy) from the nominal foothold [m].
 """
 
+_FOOT_LIFT = np.array([0.0, 0.0, FOOT_RADIUS])  # contact point to foot-sphere centre
+
 BODY_CLEARANCE_CAP = 0.05
 """Saturation of the body-clearance feature [m]: beyond it the terrain is irrelevant."""
 
@@ -121,7 +123,7 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
     margin = batch.support_margin
     z = p_WF[..., 2]
     R = batch.R_WB  # (n, 3, 3), shared by the two body-frame features
-    d = p_WF + np.array([0.0, 0.0, FOOT_RADIUS]) - p_WB[:, None, :]
+    d = p_WF + _FOOT_LIFT - p_WB[:, None, :]
     off = d @ R - p_BH  # (n, 4, 3) hip to foot-sphere centre, body frame (R^T d per foot)
     sq = off * off
     ext = np.sqrt(sq.sum(-1).max(-1)) / (THIGH_LENGTH + SHANK_LENGTH)

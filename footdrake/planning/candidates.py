@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.fastmath import select
 from footdrake.gait.crawl import CrawlConfig, body_height_and_tilt, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
@@ -118,7 +119,7 @@ def _swing_body_pose(state: RobotState, feet: np.ndarray, crawl: CrawlConfig,
     p = np.empty((len(feet), 3))
     p[:] = state.p_WB
     p[:, 2] = np.minimum(z, state.p_WB[2])  # z where stepping down, the state's otherwise
-    return p, np.where(down[:, None], rpy, state.rpy_WB), down
+    return p, select(down, rpy, state.rpy_WB), down
 
 
 def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig,
@@ -146,7 +147,7 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     swing = np.empty((n, 2, 3))
     swing[:, 0] = state.p_WF[leg]
     swing[:, 1] = p
-    R_sw = np.where(down[:, None, None], nxt.R_WB, rpy_to_matrix(state.rpy_WB))
+    R_sw = select(down, nxt.R_WB, rpy_to_matrix(state.rpy_WB))
     p_B = np.empty((n, 6, 3))
     p_B[:, :2] = points_in_body(swing, p_sw, R_sw)
     p_B[:, 2:] = points_in_body(nxt.p_WF, nxt.p_WB, nxt.R_WB)

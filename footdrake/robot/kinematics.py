@@ -41,11 +41,15 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
     return R
 
 
+_FOOT_LIFT = np.array([0.0, 0.0, FOOT_RADIUS])
+"""From a contact point to its foot sphere's centre."""
+
+
 def points_in_body(p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray) -> np.ndarray:
     """Foot-sphere centres (contact points p_WF (..., k, 3) lifted by the foot radius) in
     the body frame; R_WB (..., 3, 3) and p_WB (..., 3) broadcast against p_WF's leading
     dimensions."""
-    d = np.asarray(p_WF, float) + np.array([0.0, 0.0, FOOT_RADIUS]) - np.asarray(p_WB)[..., None, :]
+    d = np.asarray(p_WF, float) + _FOOT_LIFT - np.asarray(p_WB)[..., None, :]
     return d @ R_WB  # rows d^T R = (R^T d)^T, matmul (several times faster than einsum)
 
 
