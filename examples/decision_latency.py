@@ -17,9 +17,7 @@ import argparse
 import time
 
 import numpy as np
-import scipy.ndimage  # noqa: F401  (loaded before threadpoolctl limits BLAS, as in a walk)
 from pydrake.systems.analysis import Simulator
-from threadpoolctl import threadpool_limits
 
 from footdrake.learning.model import default_model_path, load_model
 from footdrake.learning.policies import ValueFunctionPolicy
@@ -27,7 +25,7 @@ from footdrake.planning.candidates import make_candidates
 from footdrake.planning.policy import NominalPolicy
 from footdrake.sim.config import SimConfig
 from footdrake.sim.diagram import MakeWalkDiagram, set_walk_pose, standing_pose
-from footdrake.sim.walk import start_pose_from_seed
+from footdrake.sim.walk import one_blas_thread, start_pose_from_seed
 from footdrake.terrain.builtin import resolve_terrain
 
 
@@ -66,7 +64,7 @@ def main():
     model = load_model(default_model_path())
     hm = sim.perception.perceive(terrain, 0)
     goal = np.asarray(terrain.goal, float)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         policy = RecordingPolicy(ValueFunctionPolicy(model, "proposed"))
         walk, simulator = walking_simulator(sim, terrain, policy, hm)
         simulator.AdvanceTo(args.time)

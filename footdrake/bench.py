@@ -134,13 +134,15 @@ def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
     back, so the planner's code and data stay in the caches; inside a walk the physics
     between two decisions evicts them, and the walk's decision_latencies_s are higher
     (README: Performance, "The decision")."""
+    from footdrake.sim.walk import one_blas_thread
+
     policy, model, problems = _decision_problems(model_path)
     half = 0.5 * (model.candidates.grid_x - 1) * model.candidates.spacing_x
     out = {}
     # The squares, and the walk's own grid (15 x 9 by default) to compare with the walk.
     configs = sorted([CandidateConfig.square(g, half) for g in grids] + [model.candidates],
                      key=lambda c: c.count)
-    with _one_blas_thread():
+    with one_blas_thread():
         for cfg in configs:
             for p in problems:  # once untimed: the first call of each size builds caches
                 _time_decision(policy, model, p, cfg)
@@ -148,14 +150,6 @@ def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
                      for _ in range(max(repeats, 1)) for p in problems]
             out[cfg.count] = _stats(np.array(times) * 1e3)
     return out
-
-
-def _one_blas_thread():
-    """BLAS on one thread, as simulate_walk runs (scipy's own OpenBLAS loaded first)."""
-    import scipy.ndimage  # noqa: F401
-    from threadpoolctl import threadpool_limits
-
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 def ik_timings(samples: int) -> tuple[dict, dict, dict]:
@@ -188,13 +182,14 @@ def prepare_timings(model_path, repeats: int, terrain_name: str = "terrain1") ->
     the FootholdPlanner builds once per run)."""
     from footdrake.learning.model import default_model_path, load_model
     from footdrake.learning.policies import ValueFunctionPolicy
+    from footdrake.sim.walk import one_blas_thread
     from footdrake.terrain.builtin import resolve_terrain
 
     model = load_model(model_path or default_model_path())
     policy = ValueFunctionPolicy(model, "proposed")
     terrain = resolve_terrain(terrain_name)
     times = []
-    with _one_blas_thread():
+    with one_blas_thread():
         for k in range(max(repeats, 1)):
             hm = model.perception.perceive(terrain, k)
             t0 = time.perf_counter()

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from footdrake.planning.state import StateBatch
-from footdrake.robot.kinematics import rpy_to_matrix
-from footdrake.robot.model import BODY_SIZE, FOOT_RADIUS, SHANK_LENGTH, THIGH_LENGTH, p_BH
+from footdrake.robot.kinematics import points_in_body, rpy_to_matrix
+from footdrake.robot.model import BODY_SIZE, SHANK_LENGTH, THIGH_LENGTH, p_BH
 from footdrake.terrain.heightmap import HeightMap
 
 LINEAR_FEATURE_NAMES: tuple[str, ...] = (
@@ -81,8 +81,6 @@ FOOTHOLD_FEATURE_NAMES: tuple[str, ...] = (
 - ``nominal_distance``: distance (xy) from the nominal foothold [m].
 """
 
-_FOOT_LIFT = np.array([0.0, 0.0, FOOT_RADIUS])  # contact point to foot-sphere centre
-
 BODY_CLEARANCE_CAP = 0.05
 """Saturation of the body-clearance feature [m]: beyond it the terrain is irrelevant."""
 
@@ -123,8 +121,7 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
     margin = batch.support_margin
     z = p_WF[..., 2]
     R = batch.R_WB  # (n, 3, 3), shared by the two body-frame features
-    d = p_WF + _FOOT_LIFT - p_WB[:, None, :]
-    off = d @ R - p_BH  # (n, 4, 3) hip to foot-sphere centre, body frame (R^T d per foot)
+    off = points_in_body(p_WF, p_WB, R) - p_BH  # (n, 4, 3) hip to foot-sphere centre
     sq = off * off
     ext = np.sqrt(sq.sum(-1).max(-1)) / (THIGH_LENGTH + SHANK_LENGTH)
     hip_off = (sq[..., 0] + sq[..., 1]).sum(-1) * 0.25
@@ -188,12 +185,11 @@ def step_edge_distance(height_map: HeightMap, xy: np.ndarray, radius: float,
     d[:] = radius
     if n == 0:
         return d
-    ny, nx = height_map.heights.shape
     c = height_map.cell_index(xy).astype(np.int64)  # (n, 2) each point's cell
     # Outside the padded grid no edge lies, so the nearest padded cell is as near to every
     # edge as the point itself (up to a cell, which _near_step_edges allows for).
-    near = _near_step_edges(height_map, threshold, radius)[
-        np.maximum(np.minimum(c[:, 1], ny), -1) + 1, np.maximum(np.minimum(c[:, 0], nx), -1) + 1]
+    near = _near_step_edges(height_map, threshold, radius).ravel()[
+        height_map.padded_index(c[:, 0], c[:, 1])]
     idx = near.nonzero()[0]
     if idx.size == 0:
         return d

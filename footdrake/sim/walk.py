@@ -110,12 +110,17 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
     spin on the second core after each one (measured: twice the CPU time for the same wall
     time), competing with a parallel evaluation's other worker.
     """
+    with one_blas_thread():
+        return _simulate_walk(config)
+
+
+def one_blas_thread():
+    """A context in which BLAS runs on one thread, as a walk does (simulate_walk)."""
     # threadpoolctl limits the libraries loaded when it is entered; the height map's max
     # filters import scipy, which brings its own OpenBLAS, so load it first.
     import scipy.ndimage  # noqa: F401
 
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _simulate_walk(config)
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _simulate_walk(config: WalkConfig) -> WalkOutcome:

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.fastmath import clip_inplace
 from footdrake.terrain.terrain import Terrain
 
 _OFFSETS: dict[tuple[float, int], np.ndarray] = {}
@@ -77,18 +76,17 @@ class HeightMap:
     def cell_heights(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
         """Heights of cells (ix, iy) (integer-valued cell indices, broadcast against each
         other); 0 outside the grid."""
-        return self._padded[self._padded_index(np.array(ix), np.array(iy))]
+        return self._padded[self.padded_index(ix, iy)]
 
-    def _padded_index(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
-        """Flat indices into the padded grid of cells (ix, iy), clipped to its ring of zeros.
-        ``ix`` and ``iy`` are scratch arrays (overwritten).  In-place ufuncs on one
-        coordinate at a time: a (..., 2) layout (an inner loop of length 2) costs more than
-        the arithmetic on these small arrays."""
+    def padded_index(self, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+        """Flat indices of cells (ix, iy) (integer-valued, broadcast against each other) into
+        the padded grid, ``padded_heights`` or any layer of its shape, raveled; a cell
+        outside it reads the ring's nearest cell.  One coordinate at a time: a (..., 2)
+        layout (an inner loop of length 2) costs more than the arithmetic on these small
+        arrays."""
         ny, nx = self.heights.shape
-        if ix.ndim == 0 and iy.ndim == 0:
-            return int((min(max(iy, -1), ny) + 1) * (nx + 2) + min(max(ix, -1), nx) + 1)
-        ix = clip_inplace(ix, -1, nx)
-        iy = clip_inplace(iy, -1, ny)
+        ix = np.maximum(np.minimum(ix, nx), -1)
+        iy = np.maximum(np.minimum(iy, ny), -1)
         flat = iy * (nx + 2) + ix
         flat += nx + 3
         return flat.astype(np.intp)
@@ -104,7 +102,7 @@ class HeightMap:
         # cell_index, one coordinate at a time (the same arithmetic, so the same cells).
         ix = np.rint((x - self.origin[0]) / self.resolution)
         iy = np.rint((y - self.origin[1]) / self.resolution)
-        return self._padded[self._padded_index(ix, iy)]
+        return self._padded[self.padded_index(ix, iy)]
 
     def patch(self, center_xy: np.ndarray, size: float, n: int) -> np.ndarray:
         """Heights on an n x n grid of side ``size`` centred at each of ``center_xy`` (..., 2).
@@ -182,7 +180,7 @@ class HeightMap:
         through it)."""
         a = np.asarray(a_xy, float)
         b = np.asarray(b_xy, float)
-        s = _fractions(samples)[:, 0]
+        s = _fractions(samples)
         # One coordinate at a time (see heights_at): (..., samples) each.
         x = a[..., 0, None] + s * (b[..., 0] - a[..., 0])[..., None]
         y = a[..., 1, None] + s * (b[..., 1] - a[..., 1])[..., None]
@@ -193,9 +191,9 @@ _FRACTIONS: dict[int, np.ndarray] = {}
 
 
 def _fractions(samples: int) -> np.ndarray:
-    """(samples, 1) evenly spaced fractions 0 ... 1 along a segment, cached."""
+    """(samples,) evenly spaced fractions 0 ... 1 along a segment, cached."""
     if samples not in _FRACTIONS:
-        _FRACTIONS[samples] = np.linspace(0.0, 1.0, samples)[:, None]
+        _FRACTIONS[samples] = np.linspace(0.0, 1.0, samples)
     return _FRACTIONS[samples]
 
 
