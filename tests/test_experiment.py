@@ -340,6 +340,16 @@ def test_evaluate_bad_input(tmp_path, fake_sim, kw, field):
     assert not (tmp_path / "out" / "summary.json").exists()
 
 
+def test_evaluate_checks_the_model_before_any_run(tmp_path, fake_sim):
+    model = tmp_path / "model.json"
+    model.write_text('{"format": "footdrake-model/1"}')
+    with pytest.raises(InputError) as e:
+        _eval(tmp_path / "out", model=str(model), policies=["nominal", "lee2006"])
+    assert e.value.source == str(model), str(e.value)
+    assert fake_sim == [], "a malformed model must fail before the first run"
+    assert not (tmp_path / "out" / "summary.json").exists()
+
+
 def test_evaluate_rejects_record_with_wrong_keys(tmp_path, monkeypatch, fake_sim):
     walk = sys.modules["footdrake.sim.walk"]
     good = walk.run_walk

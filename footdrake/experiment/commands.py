@@ -59,7 +59,7 @@ def run_reproduce_command(args) -> int:
     from footdrake.experts.collect import collect_oracle_demonstrations
     from footdrake.experts.io import load_demos, save_demos
     from footdrake.learning.commands import summary_lines
-    from footdrake.learning.model import TrainConfig, load_model, save_model, train
+    from footdrake.learning.model import TrainConfig, save_model, train
     from footdrake.terrain.builtin import resolve_terrain, training_terrain_names
 
     out = Path(args.out)
@@ -84,8 +84,7 @@ def run_reproduce_command(args) -> int:
 
     if model_path.exists():
         t0 = _stage(2, 3, f"training: reusing {model_path}")
-        load_model(model_path)  # fails now, not in every worker, if the file is bad
-        _done(t0, "model loaded")
+        _done(t0, "model reused (evaluate checks it before the runs)")
     else:
         t0 = _stage(2, 3, "training: templates, ranking (eq. 6) and value functions (eq. 7)")
         model = train(demos, TrainConfig(), source=str(demos_path))

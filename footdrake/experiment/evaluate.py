@@ -31,11 +31,12 @@ from footdrake.experiment.summary import (
     write_runs_csv,
 )
 from footdrake.io import atomic_write_json, atomic_write_text, check_format, load_json
+from footdrake.planning.registry import LEARNED_POLICIES, POLICY_NAMES
 
 RUN_FORMAT = "footdrake-run/1"
 SUMMARY_FORMAT = "footdrake-evaluate/1"
 
-POLICIES = ("nominal", "ranking", "lee2006", "proposed", "expert")
+POLICIES = POLICY_NAMES
 TEST_TERRAINS = ("terrain1", "terrain2", "terrain3", "terrain4")
 
 # The fields of a run's configuration that must agree between a recorded run and a
@@ -284,6 +285,10 @@ def evaluate(
     specs = plan_runs(terrains, policies, runs, seed)
     terrain_hashes = _validate_terrains(terrains)
     model_path, model_sha = resolve_model(model)
+    if model_path is not None and set(policies) & set(LEARNED_POLICIES):
+        from footdrake.learning.model import load_model
+
+        load_model(model_path)  # a bad file fails now, in one line, not in every worker
 
     out = Path(out_dir)
     runs_dir = out / "runs"

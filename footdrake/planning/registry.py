@@ -5,6 +5,8 @@ from __future__ import annotations
 from footdrake.errors import InputError
 
 POLICY_NAMES = ("nominal", "ranking", "lee2006", "proposed", "expert")
+LEARNED_POLICIES = ("ranking", "lee2006", "proposed")
+"""The policies that read a model file."""
 
 
 def make_policy(name: str, terrain, model_path: str | None, sim):
@@ -19,7 +21,7 @@ def make_policy(name: str, terrain, model_path: str | None, sim):
     if name == "expert":
         from footdrake.experts.oracle import OraclePolicy
         return OraclePolicy(terrain, sim.crawl, sim.candidates)
-    if name in ("ranking", "lee2006", "proposed"):
+    if name in LEARNED_POLICIES:
         from footdrake.learning.model import default_model_path, load_model
         from footdrake.learning.policies import RankingPolicy, ValueFunctionPolicy
         path = model_path or default_model_path()
