@@ -78,6 +78,47 @@ def test_prepared_policies_score_as_unprepared_ones(model, scene, variant):
     assert prepared.choose(state, c, hm, goal) == plain.choose(state, c, hm, goal)
 
 
+def test_state_batch_keeps_its_shared_quantities(model, scene):
+    """The body-frame feet and the feet-to-goal distance that the reachability test, the
+    reward and the features share are the plain computations, also after take()."""
+    from footdrake.learning.features import feet_goal_distance
+    from footdrake.robot.kinematics import points_in_body
+
+    _, _, c, goal = scene
+    nxt = c.next_states
+    np.testing.assert_array_equal(nxt.p_BF, points_in_body(nxt.p_WF, nxt.p_WB, nxt.R_WB))
+    d = nxt.feet_goal_distance(goal)
+    np.testing.assert_array_equal(d, feet_goal_distance(nxt.p_WF, goal))
+    assert nxt.feet_goal_distance(goal) is d, "computed once per goal"
+    other = nxt.feet_goal_distance(goal + 1.0)
+    np.testing.assert_array_equal(other, feet_goal_distance(nxt.p_WF, goal + 1.0), err_msg=(
+        "another goal gets its own distances"))
+    idx = np.arange(0, len(nxt), 3)
+    np.testing.assert_array_equal(nxt.take(idx).p_BF, nxt.p_BF[idx])
+
+
+@pytest.mark.parametrize("variant", ["proposed", "ranking"])
+def test_choice_is_the_argmax_over_the_reachable_pool(model, scene, variant):
+    """All reachable, some, or none: the choice is the best-scoring candidate of the pool
+    (the reachable ones, or all when none is)."""
+    from dataclasses import replace
+
+    hm, state, c, goal = scene
+    pol = RankingPolicy(model) if variant == "ranking" else ValueFunctionPolicy(model, variant)
+    full = pol.scores(state, c, hm, goal)
+    rng = np.random.default_rng(4)
+    for reachable in (np.ones(len(c), bool), rng.random(len(c)) < 0.4, np.zeros(len(c), bool)):
+        cc = replace(c, reachable=reachable)
+        pool = reachable.nonzero()[0] if reachable.any() else np.arange(len(c))
+        scores = pol.scores(state, cc, hm, goal)
+        want = int(pool[scores[pool].argmax()])
+        assert pol.choose(state, cc, hm, goal) == want, (
+            f"{variant}: {reachable.sum()} reachable, the choice must be the pool's argmax")
+    if variant == "ranking":  # the ranking does not read reachability
+        np.testing.assert_array_equal(pol.scores(state, replace(c, reachable=reachable), hm,
+                                                 goal), full)
+
+
 def _random_step_map(rng, shape=(14, 17)):
     h = (rng.random(shape) < 0.2) * 0.03 + rng.normal(0.0, 0.002, shape)
     return HeightMap(np.array([0.3, -0.1]), 0.01, h)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footdrake.planning.state import StateBatch
-from footdrake.robot.kinematics import points_in_body, rpy_to_matrix
+from footdrake.robot.kinematics import rpy_to_matrix
 from footdrake.robot.model import BODY_SIZE, SHANK_LENGTH, THIGH_LENGTH, p_BH
 from footdrake.terrain.heightmap import HeightMap
 
@@ -116,12 +116,12 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
     p_WF = np.asarray(batch.p_WF, float)
     p_WB = np.asarray(batch.p_WB, float)
     rpy = np.asarray(batch.rpy_WB, float)
-    feet_d = feet_goal_distance(p_WF, goal)
+    feet_d = batch.feet_goal_distance(goal)
     body_d = np.hypot(p_WB[:, 0] - goal[0], p_WB[:, 1] - goal[1])
     margin = batch.support_margin
     z = p_WF[..., 2]
-    R = batch.R_WB  # (n, 3, 3), shared by the two body-frame features
-    off = points_in_body(p_WF, p_WB, R) - p_BH  # (n, 4, 3) hip to foot-sphere centre
+    R = batch.R_WB  # (n, 3, 3), shared with the body clearance
+    off = batch.p_BF - p_BH  # (n, 4, 3) hip to foot-sphere centre
     sq = off * off
     ext = np.sqrt(sq.sum(-1).max(-1)) / (THIGH_LENGTH + SHANK_LENGTH)
     hip_off = (sq[..., 0] + sq[..., 1]).sum(-1) * 0.25

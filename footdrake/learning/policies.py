@@ -41,10 +41,17 @@ from footdrake.terrain.heightmap import HeightMap
 _NO_TEMPLATES = TemplateLibrary({})
 
 
-def _pool(candidates: Candidates) -> np.ndarray:
-    """Indices the argmax runs over: the reachable candidates, or all if none is."""
+def _pool(candidates: Candidates) -> np.ndarray | None:
+    """Indices the argmax runs over: the reachable candidates, or None (all of them) when
+    every candidate or none is reachable."""
     idx = candidates.reachable.nonzero()[0]
-    return idx if idx.size else np.arange(len(candidates))
+    return idx if 0 < idx.size < len(candidates) else None
+
+
+def _argmax(scores: np.ndarray, idx: np.ndarray | None) -> int:
+    """The candidate with the highest score, ``scores`` over the pool ``idx`` (_pool)."""
+    k = int(scores.argmax())
+    return k if idx is None else int(idx[k])
 
 
 class RankingPolicy:
@@ -72,9 +79,12 @@ class RankingPolicy:
                goal_xy: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
         """R(f) = W^T x(f) for candidates ``idx`` (default all): (len(idx),)."""
         m = self.model
-        idx = np.arange(len(candidates)) if idx is None else np.asarray(idx)
-        p = candidates.p_WF[idx]
-        X = ranking_features(candidates.next_states.take(idx), p,
+        if idx is None:
+            p, nxt = candidates.p_WF, candidates.next_states
+        else:
+            idx = np.asarray(idx)
+            p, nxt = candidates.p_WF[idx], candidates.next_states.take(idx)
+        X = ranking_features(nxt, p,
                              candidates.p_WF[candidates.nominal_index], goal_xy, height_map,
                              m.feature_config, m.template_config, _NO_TEMPLATES)
         return X @ self._w_hand + template_scores(m.templates, height_map, p, m.template_config,
@@ -83,7 +93,7 @@ class RankingPolicy:
     def choose(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray) -> int:
         idx = _pool(candidates)
-        return int(idx[self.scores(state, candidates, height_map, goal_xy, idx).argmax()])
+        return _argmax(self.scores(state, candidates, height_map, goal_xy, idx), idx)
 
 
 class ValueFunctionPolicy:
@@ -112,10 +122,13 @@ class ValueFunctionPolicy:
                goal_xy: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
         """R(s, a) + gamma V-hat(F(s, a)) for candidates ``idx`` (default all)."""
         m = self.model
-        idx = np.arange(len(candidates)) if idx is None else np.asarray(idx)
-        nxt = candidates.next_states.take(idx)
-        r = reward(state, candidates.p_WF[idx], nxt, candidates.reachable[idx], goal_xy,
-                   height_map, m.crawl, m.reward_weights)
+        if idx is None:
+            p, nxt, ok = candidates.p_WF, candidates.next_states, candidates.reachable
+        else:
+            idx = np.asarray(idx)
+            p, nxt = candidates.p_WF[idx], candidates.next_states.take(idx)
+            ok = candidates.reachable[idx]
+        r = reward(state, p, nxt, ok, goal_xy, height_map, m.crawl, m.reward_weights)
         tail = 0.0
         if self._templates is not None and len(self._templates):
             tail = template_scores(self._templates, height_map, nxt.p_WF_moved,
@@ -127,7 +140,7 @@ class ValueFunctionPolicy:
     def choose(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray) -> int:
         idx = _pool(candidates)
-        return int(idx[self.scores(state, candidates, height_map, goal_xy, idx).argmax()])
+        return _argmax(self.scores(state, candidates, height_map, goal_xy, idx), idx)
 
 
 class _Layers:

@@ -150,7 +150,7 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     R_sw = select(down, nxt.R_WB, rpy_to_matrix(state.rpy_WB))
     p_B = np.empty((n, 6, 3))
     p_B[:, :2] = points_in_body(swing, p_sw, R_sw)
-    p_B[:, 2:] = points_in_body(nxt.p_WF, nxt.p_WB, nxt.R_WB)
+    p_B[:, 2:] = nxt.p_BF  # kept with the states: the value's features read them too
     ok = leg_ik(p_B, _IK_LEGS[leg])[1].all(-1)
     return Candidates(p_WF=p, reachable=ok, nominal_index=config.nominal_index,
                       next_states=nxt, swing_p_WB=p_sw, swing_rpy_WB=rpy_sw,

@@ -92,7 +92,7 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
     goal = np.asarray(goal_xy, float)[:2]
     leg = int(state.swing_leg)
     d_now = feet_goal_distance(state.p_WF, goal)
-    d_next = feet_goal_distance(next_states.p_WF, goal)
+    d_next = next_states.feet_goal_distance(goal)
 
     # Swing collision.  The gait's swing (gait/swing.py) is box-shaped: the foot rises
     # straight up to an apex step_clearance above the highest perceived terrain under the

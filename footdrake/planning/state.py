@@ -90,11 +90,32 @@ class StateBatch:
 
         return support_margin(self.p_WB[:, :2], stance_triangle(self.p_WF, self.swing_leg))
 
+    @cached_property
+    def p_BF(self) -> np.ndarray:
+        """(n, 4, 3) the foot-sphere centres in each state's body frame
+        (robot.kinematics.points_in_body), computed once: the reachability test of the
+        candidates and the kinematic features both read them."""
+        from footdrake.robot.kinematics import points_in_body
+
+        return points_in_body(self.p_WF, self.p_WB, self.R_WB)
+
+    def feet_goal_distance(self, goal_xy: np.ndarray) -> np.ndarray:
+        """(n,) mean xy distance of each state's feet to ``goal_xy``
+        (learning.features.feet_goal_distance), computed once per goal: the reward's
+        progress term and the progress feature both read it."""
+        from footdrake.learning.features import feet_goal_distance
+
+        key = (float(goal_xy[0]), float(goal_xy[1]))
+        memo = self.__dict__.setdefault("_feet_goal_distance", {})
+        if key not in memo:
+            memo[key] = feet_goal_distance(self.p_WF, goal_xy)
+        return memo[key]
+
     @property
     def p_WF_moved(self) -> np.ndarray:
         """(n, 3) the foothold of the leg placed last (where templates are evaluated)."""
         return self.p_WF[np.arange(len(self)), self.moved_leg]
 
 
-_DERIVED = ("R_WB", "support_margin")
+_DERIVED = ("R_WB", "support_margin", "p_BF")
 """StateBatch's cached per-state quantities (cached_property: the arrays are never written)."""
