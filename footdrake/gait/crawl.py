@@ -96,11 +96,14 @@ def _twice_signed_area(e: np.ndarray) -> np.ndarray:
     return e[..., 0, 0] * e[..., 1, 1] - e[..., 0, 1] * e[..., 1, 0]
 
 
-def _inward_cross(e: np.ndarray, r: np.ndarray) -> np.ndarray:
+def _inward_cross(e: np.ndarray, r: np.ndarray, area2: np.ndarray | None = None) -> np.ndarray:
     """(..., 3) cross products of each edge e with the vector r from its start vertex to a
     point, signed so that they are positive when the point lies inside the triangle
-    (degenerate triangles count as counter-clockwise)."""
-    orient = 1.0 - 2.0 * (_twice_signed_area(e) < 0)  # -1 clockwise, +1 otherwise
+    (degenerate triangles count as counter-clockwise); ``area2``, if given, is
+    _twice_signed_area(e), already computed."""
+    if area2 is None:
+        area2 = _twice_signed_area(e)
+    orient = 1.0 - 2.0 * (area2 < 0)  # -1 clockwise, +1 otherwise
     return orient[..., None] * (e[..., 0] * r[..., 1] - e[..., 1] * r[..., 0])
 
 
@@ -143,7 +146,8 @@ def closest_point_in_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     p = np.asarray(p, float)
     e = tri[..., _NEXT, :] - tri
     r = p[..., None, :] - tri
-    inside = (_inward_cross(e, r) >= 0).all(-1) & (_twice_signed_area(e) != 0)
+    area2 = _twice_signed_area(e)
+    inside = (_inward_cross(e, r, area2) >= 0).all(-1) & (area2 != 0)
     # The nearest point of each edge, then the nearest edge (the first one on ties).
     t = clip_inplace(np.add.reduce(r * e, -1) / np.maximum(_sq(e), 1e-12), 0, 1)
     q = tri + t[..., None] * e
