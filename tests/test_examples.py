@@ -23,12 +23,12 @@ def test_walk_terrain_example_walks_and_saves_a_recording(tmp_path):
     assert "<html" in html.lower() and len(html) > 10_000, "a self-contained recording"
 
 
-def test_decision_latency_example_times_the_three_ways(tmp_path):
+def test_decision_latency_example_times_the_four_ways(tmp_path):
     p = _run("decision_latency.py", "--time", 2.5, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     lines = p.stdout.splitlines()
     values = {line.rsplit(None, 1)[0].strip(): float(line.rsplit(None, 1)[1])
               for line in lines[1:]}
-    assert set(values) == {"in the walk", "replayed back to back",
+    assert set(values) == {"in the walk", "in the walk, repeated at once", "replayed back to back",
                            "replayed after a step of physics"}, p.stdout
     assert all(0.0 < v < 100.0 for v in values.values()), f"implausible times: {values}"
