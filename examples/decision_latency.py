@@ -2,7 +2,9 @@
 
     python examples/decision_latency.py [--terrain terrain1] [--time 20]
 
-1. In the walk: the FootholdPlanner's own timer (what `footdrake bench` reports).
+1. In the walk: the FootholdPlanner's own timer (what `footdrake bench` reports), split
+   into building the candidates (with the planning state and the recovery loop) and the
+   eq. 4 choice.
 2. In the walk, repeated at once: the same walk again, each decision's state decided a
    second time right after the planner's own decision, with the caches it warmed.
 3. Back to back: the same states replayed one after another (the candidates and the
@@ -13,9 +15,20 @@
 
 The gaps between 1 and 2 and between 3 and 4 are the cost of the caches the physics leaves
 cold; README ("The decision") discusses it.  One BLAS thread, as in a walk.
+
+Instruction counts, which a noisy machine does not change (about 2 minutes)::
+
+    valgrind --tool=callgrind --toggle-collect=functools_reduce \
+        python examples/decision_latency.py --time 5 --callgrind
+    callgrind_annotate callgrind.out.<pid>
+
+``--callgrind`` replays the walk's decisions once, then once more each inside
+``functools.reduce``, which ``--toggle-collect`` makes the only code counted: the total
+divided by the printed number of decisions is the instructions per decision.
 """
 
 import argparse
+import functools
 import time
 
 import numpy as np
@@ -32,19 +45,22 @@ from footdrake.terrain.builtin import resolve_terrain
 
 
 class RecordingPolicy:
-    """Delegates to ``policy`` and keeps every state it was asked about; with ``redo``, also
-    times ``redo(state)`` right after each decision (in ``again``, milliseconds)."""
+    """Delegates to ``policy``, keeps every state it was asked about and times its choice
+    (``choice_ms``); with ``redo``, also keeps ``redo(state)`` of each state, called right
+    after the decision (``again``)."""
 
     def __init__(self, policy, redo=None):
         self.policy, self.name, self.states = policy, policy.name, []
-        self.redo, self.again = redo, []
+        self.choice_ms, self.redo, self.again = [], redo, []
 
     def prepare(self, height_map):
         self.policy.prepare(height_map)
 
     def choose(self, state, candidates, height_map, goal_xy):
         self.states.append(state)
+        t0 = time.perf_counter()
         k = self.policy.choose(state, candidates, height_map, goal_xy)
+        self.choice_ms.append((time.perf_counter() - t0) * 1e3)
         if self.redo is not None:
             self.again.append(self.redo(state))
         return k
@@ -66,6 +82,8 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--terrain", default="terrain1")
     p.add_argument("--time", type=float, default=20.0, help="simulated seconds of the walk")
+    p.add_argument("--callgrind", action="store_true",
+                   help="only replay the decisions for callgrind (see the docstring)")
     args = p.parse_args()
     sim, terrain = SimConfig(), resolve_terrain(args.terrain)
     model = load_model(default_model_path())
@@ -75,33 +93,51 @@ def main():
         inner = ValueFunctionPolicy(model, "proposed")
 
         def decide(state):
+            """(candidates, choice) milliseconds of deciding ``state`` again."""
             t0 = time.perf_counter()
             c = make_candidates(state, hm, sim.crawl, sim.candidates)
+            t1 = time.perf_counter()
             inner.choose(state, c, hm, goal)
-            return (time.perf_counter() - t0) * 1e3
+            return (t1 - t0) * 1e3, (time.perf_counter() - t1) * 1e3
 
         policy = RecordingPolicy(inner)
         walk, simulator = walking_simulator(sim, terrain, policy, hm)
         simulator.AdvanceTo(args.time)
+        if args.callgrind:
+            for s in policy.states:  # warm, not counted
+                decide(s)
+            for s in policy.states:
+                functools.reduce(lambda _, __, s=s: decide(s), [0], None)
+            print(f"{len(policy.states)} decisions replayed inside functools.reduce")
+            return
         in_walk = np.array(walk.planner.latencies) * 1e3
+        choice = np.array(policy.choice_ms)
         # The same walk again (decisions are pure: it takes the same path), each decision
         # repeated at once: the cost in the walk with the caches the first one warmed.
         repeating = RecordingPolicy(inner, redo=decide)
         _, simulator = walking_simulator(sim, terrain, repeating, hm)
         simulator.AdvanceTo(args.time)
+        again = np.array(repeating.again)
 
-        back_to_back = np.array([[decide(s) for s in policy.states] for _ in range(9)]).min(0)
+        def total(state):
+            return sum(decide(state))
+
+        back_to_back = np.array([[total(s) for s in policy.states] for _ in range(9)]).min(0)
         _, between = walking_simulator(sim, terrain, NominalPolicy(), hm)
         after_physics = []
         for s in policy.states:
             between.AdvanceTo(between.get_context().get_time() + sim.crawl.step_duration)
-            after_physics.append(decide(s))
+            after_physics.append(total(s))
+    med = np.median
     print(f"{len(in_walk)} decisions of `proposed` on {args.terrain}, "
-          f"{sim.candidates.count} candidates each; median [ms]:")
-    print(f"  in the walk                       {np.median(in_walk):.3f}")
-    print(f"  in the walk, repeated at once     {np.median(repeating.again):.3f}")
-    print(f"  replayed back to back             {np.median(back_to_back):.3f}")
-    print(f"  replayed after a step of physics {np.median(after_physics):.3f}")
+          f"{sim.candidates.count} candidates each; medians [ms]:")
+    print(f"{'':34s} {'total':>7s} {'candidates':>11s} {'choice':>7s}")
+    print(f"  {'in the walk':32s} {med(in_walk):7.3f} {med(in_walk - choice):11.3f} "
+          f"{med(choice):7.3f}")
+    print(f"  {'in the walk, repeated at once':32s} {med(again.sum(1)):7.3f} "
+          f"{med(again[:, 0]):11.3f} {med(again[:, 1]):7.3f}")
+    print(f"  {'replayed back to back':32s} {med(back_to_back):7.3f}")
+    print(f"  {'replayed after a step of physics':32s} {med(after_physics):7.3f}")
 
 
 if __name__ == "__main__":

@@ -26,9 +26,22 @@ def test_walk_terrain_example_walks_and_saves_a_recording(tmp_path):
 def test_decision_latency_example_times_the_four_ways(tmp_path):
     p = _run("decision_latency.py", "--time", 2.5, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
-    lines = p.stdout.splitlines()
-    values = {line.rsplit(None, 1)[0].strip(): float(line.rsplit(None, 1)[1])
-              for line in lines[1:]}
-    assert set(values) == {"in the walk", "in the walk, repeated at once", "replayed back to back",
-                           "replayed after a step of physics"}, p.stdout
-    assert all(0.0 < v < 100.0 for v in values.values()), f"implausible times: {values}"
+    rows = {}
+    for line in p.stdout.splitlines()[2:]:
+        words = line.split()
+        k = next(i for i, w in enumerate(words) if w[0].isdigit())
+        rows[" ".join(words[:k])] = [float(w) for w in words[k:]]
+    assert set(rows) == {"in the walk", "in the walk, repeated at once", "replayed back to back",
+                         "replayed after a step of physics"}, p.stdout
+    assert all(0.0 < v < 100.0 for r in rows.values() for v in r), f"implausible times: {rows}"
+    for label in ("in the walk", "in the walk, repeated at once"):
+        total, candidates, choice = rows[label]
+        assert candidates < total and choice < total, (
+            f"{label}: the parts of a decision must each take less than the whole: {rows}")
+
+
+def test_decision_latency_example_replays_for_callgrind(tmp_path):
+    p = _run("decision_latency.py", "--time", 2.5, "--callgrind", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    n = int(p.stdout.split()[0])
+    assert n > 0 and "functools.reduce" in p.stdout, p.stdout
