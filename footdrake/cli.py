@@ -11,8 +11,9 @@ import os
 import sys
 
 from footdrake.errors import InputError
+from footdrake.planning.registry import PLUGIN_FORM, POLICY_NAMES
 
-POLICIES = ("nominal", "ranking", "lee2006", "proposed", "expert")
+_POLICY_HELP = f"{' | '.join(POLICY_NAMES)}, or your own as {PLUGIN_FORM}"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -56,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     w = sub.add_parser("walk", help="walk one terrain with one policy in simulation")
     w.add_argument("--terrain", default="terrain1", help="built-in terrain name or terrain file")
-    w.add_argument("--policy", default="proposed", choices=POLICIES)
+    w.add_argument("--policy", default="proposed", help=_POLICY_HELP)
     w.add_argument("--model", default=None, help="model file (default: the bundled model)")
     w.add_argument("--seed", type=_nonneg_int, default=0)
     w.add_argument("--html", default=None, help="save a Meshcat recording as self-contained HTML")
@@ -91,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--model", default=None)
     e.add_argument("--terrains", nargs="+",
                    default=["terrain1", "terrain2", "terrain3", "terrain4"])
-    e.add_argument("--policies", nargs="+", default=["proposed", "lee2006"], choices=POLICIES)
+    e.add_argument("--policies", nargs="+", default=["proposed", "lee2006"], help=_POLICY_HELP)
     e.add_argument("--runs", type=_positive_int, default=10)
     e.add_argument("--seed", type=_nonneg_int, default=0, help="run k uses seed SEED + k")
     e.add_argument("--jobs", type=_positive_int, default=1)

@@ -14,7 +14,6 @@ summary.json, tables.md, collisions.png, falls.png.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 from collections.abc import Sequence
@@ -30,8 +29,20 @@ from footdrake.experiment.summary import (
     tables_markdown,
     write_runs_csv,
 )
-from footdrake.io import atomic_write_json, atomic_write_text, check_format, load_json
-from footdrake.planning.registry import LEARNED_POLICIES, POLICY_NAMES
+from footdrake.io import (
+    atomic_write_json,
+    atomic_write_text,
+    check_format,
+    file_sha256,
+    load_json,
+)
+from footdrake.planning.registry import (
+    LEARNED_POLICIES,
+    POLICY_NAMES,
+    check_policy,
+    policy_label,
+    policy_source_sha256,
+)
 
 RUN_FORMAT = "footdrake-run/1"
 SUMMARY_FORMAT = "footdrake-evaluate/1"
@@ -41,7 +52,8 @@ TEST_TERRAINS = ("terrain1", "terrain2", "terrain3", "terrain4")
 
 # The fields of a run's configuration that must agree between a recorded run and a
 # rerun for the recorded result to be reused.
-_CHECKED_CONFIG = ("model_sha256", "max_sim_time", "terrain_sha256", "footdrake_version")
+_CHECKED_CONFIG = ("model_sha256", "max_sim_time", "terrain_sha256", "policy_sha256",
+                   "footdrake_version")
 
 OUTPUT_FILES = ("runs.csv", "runs.json", "summary.json", "tables.md", "collisions.png",
                 "falls.png")
@@ -54,7 +66,7 @@ class RunSpec:
     Attributes:
       terrain: the terrain as given (built-in name or terrain file path).
       label: the terrain's name in file names (the built-in name or the file's stem).
-      policy: one of POLICIES.
+      policy: one of POLICIES, or a plugin policy (planning/registry.py).
       seed: the run's seed (``seed + k`` for run k).
     """
 
@@ -66,7 +78,7 @@ class RunSpec:
     @property
     def name(self) -> str:
         """File stem shared by the run's record file and its recording."""
-        return f"{self.label}__{self.policy}__seed{self.seed}"
+        return f"{self.label}__{policy_label(self.policy)}__seed{self.seed}"
 
 
 def is_terrain_file(spec: str) -> bool:
@@ -80,15 +92,6 @@ def terrain_label(spec: str) -> str:
     anything but letters, digits, '.', '-' and '_' replaced by '_'."""
     base = Path(spec).stem if is_terrain_file(spec) else spec
     return re.sub(r"[^A-Za-z0-9._-]", "_", base) or "terrain"
-
-
-def file_sha256(path: str | os.PathLike) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _bundled_model_path() -> str | None:
@@ -128,7 +131,7 @@ def plan_runs(terrains: Sequence[str], policies: Sequence[str], runs: int,
     """The grid in its canonical order: terrain, then policy (as given), then seed.
 
     Raises InputError for an unknown or repeated policy, a repeated terrain, two terrains
-    with the same file-name label, or non-positive counts.
+    or two policies with the same file-name label, or non-positive counts.
     """
     if not terrains:
         raise InputError("--terrains", "(value)", "at least one terrain is needed")
@@ -139,19 +142,20 @@ def plan_runs(terrains: Sequence[str], policies: Sequence[str], runs: int,
     if int(seed) < 0:
         raise InputError("--seed", str(seed), "must be >= 0")
     for p in policies:
-        if p not in POLICIES:
-            raise InputError("--policies", str(p), f"unknown policy (one of {', '.join(POLICIES)})")
+        check_policy(p, "--policies")
     for what, values in (("--policies", policies), ("--terrains", terrains)):
         if len(set(values)) != len(values):
             dup = next(v for v in values if list(values).count(v) > 1)
             raise InputError(what, str(dup), "given more than once")
-    labels: dict[str, str] = {}
-    for t in terrains:
-        lab = terrain_label(t)
-        if lab in labels:
-            raise InputError("--terrains", str(t),
-                             f"same file name {lab!r} as {labels[lab]!r}; rename one")
-        labels[lab] = t
+    for what, values, label in (("--terrains", terrains, terrain_label),
+                                ("--policies", policies, policy_label)):
+        labels: dict[str, str] = {}
+        for v in values:
+            lab = label(v)
+            if lab in labels:
+                raise InputError(what, str(v),
+                                 f"same file name {lab!r} as {labels[lab]!r}; rename one")
+            labels[lab] = v
     return [RunSpec(t, terrain_label(t), p, int(seed) + k)
             for t in terrains for p in policies for k in range(int(runs))]
 
@@ -285,6 +289,7 @@ def evaluate(
     specs = plan_runs(terrains, policies, runs, seed)
     terrain_hashes = _validate_terrains(terrains)
     model_path, model_sha = resolve_model(model)
+    policy_hashes = {p: policy_source_sha256(p) for p in policies}
     if model_path is not None and set(policies) & set(LEARNED_POLICIES):
         from footdrake.learning.model import load_model
 
@@ -299,6 +304,7 @@ def evaluate(
             "terrain": spec.terrain,
             "terrain_sha256": terrain_hashes[spec.terrain],
             "policy": spec.policy,
+            "policy_sha256": policy_hashes[spec.policy],
             "seed": spec.seed,
             "model": None if model is None else str(model),
             "model_sha256": model_sha,

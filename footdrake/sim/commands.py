@@ -7,6 +7,7 @@ from pathlib import Path
 
 from footdrake.errors import InputError
 from footdrake.io import atomic_write_json
+from footdrake.planning.registry import check_policy
 from footdrake.sim.walk import WalkConfig, run_walk
 
 
@@ -23,6 +24,7 @@ def check_output_path(option: str, path: str | None) -> None:
 
 def run_walk_command(args) -> int:
     """Runs ``footdrake walk`` (DESIGN.md section 3)."""
+    check_policy(args.policy, "--policy")
     check_output_path("--json", args.json)
     check_output_path("--html", args.html)
     if args.model is not None and not Path(args.model).is_file():

@@ -1,0 +1,162 @@
+"""Your own policy: plugin policies named MODULE:FACTORY or FILE.py:FACTORY, from the
+registry to a walk in the simulator and an evaluation on the command line."""
+
+import json
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from footdrake.errors import InputError
+from footdrake.planning.policy import NominalPolicy
+from footdrake.planning.registry import (
+    check_policy,
+    make_policy,
+    plugin_factory,
+    policy_label,
+    policy_source_sha256,
+)
+from footdrake.sim.config import SimConfig
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "edge_avoiding_policy.py"
+
+COUNTING = textwrap.dedent('''
+    import numpy as np
+
+
+    class Counting:
+        """Nominal choice; counts its calls and keeps what the factory was given."""
+
+        name = "counting"
+        calls = 0
+        prepared = 0
+
+        def __init__(self, model_path=None, sim=None):
+            self.model_path, self.sim = model_path, sim
+
+        def prepare(self, height_map):
+            Counting.prepared += 1
+
+        def choose(self, state, candidates, height_map, goal_xy):
+            Counting.calls += 1
+            return candidates.nominal_index
+
+
+    def anything(**kw):
+        obj = Counting()
+        obj.kw = kw
+        return obj
+
+
+    def not_a_policy():
+        return 42
+''')
+
+
+@pytest.fixture
+def plugin_file(tmp_path):
+    path = tmp_path / "my_policies.py"
+    path.write_text(COUNTING)
+    return path
+
+
+def test_builtin_names_and_both_plugin_forms_are_accepted(plugin_file):
+    for name in ("nominal", "proposed", "expert"):
+        check_policy(name)
+    check_policy(f"{plugin_file}:Counting")
+    check_policy("footdrake.planning.policy:NominalPolicy")
+    policy = make_policy("footdrake.planning.policy:NominalPolicy", None, None, SimConfig())
+    assert isinstance(policy, NominalPolicy), "MODULE:FACTORY builds the factory's policy"
+
+
+def test_the_factory_gets_the_keywords_it_takes(plugin_file):
+    sim = SimConfig()
+    p = make_policy(f"{plugin_file}:Counting", None, "m.json", sim)
+    assert (p.model_path, p.sim) == ("m.json", sim)
+    p = make_policy(f"{plugin_file}:anything", None, None, sim)
+    assert p.kw == {"model_path": None, "sim": sim}, "a **kwargs factory gets both"
+    p = make_policy(str(EXAMPLE) + ":EdgeAvoidingPolicy", None, "m.json", sim)
+    assert p.clearance == 0.03, "a factory taking neither is called bare"
+    assert plugin_factory(f"{plugin_file}:Counting") is plugin_factory(
+        f"{plugin_file}:Counting"), "one file is loaded once"
+
+
+@pytest.mark.parametrize("spec, words", [
+    ("nope", "unknown policy"),
+    ("missing_file.py:Make", "no such file"),
+    ("footdrake.planning.policy:Nope", "no callable 'Nope'"),
+    ("no_such_module_xyz:Make", "cannot import no_such_module_xyz"),
+    ("x:1bad", "MODULE:FACTORY"),
+])
+def test_bad_policy_names_are_input_errors(spec, words):
+    with pytest.raises(InputError) as e:
+        check_policy(spec, "--policies")
+    assert e.value.source == "--policies" and e.value.field == spec and words in str(e.value)
+
+
+def test_a_broken_plugin_file_or_factory_is_an_input_error(tmp_path, plugin_file):
+    broken = tmp_path / "broken.py"
+    broken.write_text("def f(:\n")
+    with pytest.raises(InputError, match="cannot load .*SyntaxError"):
+        check_policy(f"{broken}:f")
+    with pytest.raises(InputError, match="has no choose"):
+        make_policy(f"{plugin_file}:not_a_policy", None, None, SimConfig())
+
+
+def test_labels_and_source_hashes(plugin_file):
+    assert policy_label("lee2006") == "lee2006"
+    assert policy_label("examples/edge_avoiding_policy.py:EdgeAvoidingPolicy") == \
+        "edge_avoiding_policy.EdgeAvoidingPolicy"
+    assert policy_label("pkg.sub.mod:Make") == "mod.Make"
+    assert policy_source_sha256("proposed") is None
+    before = policy_source_sha256(f"{plugin_file}:Counting")
+    plugin_file.write_text(COUNTING + "\n# edited\n")
+    assert policy_source_sha256(f"{plugin_file}:Counting") != before, \
+        "an edited plugin must hash differently (evaluate refuses to mix its runs)"
+
+
+@pytest.mark.integration
+def test_a_plugin_decides_every_step_of_a_walk(plugin_file):
+    from footdrake.sim.walk import WalkConfig, simulate_walk
+
+    spec = f"{plugin_file}:Counting"
+    out = simulate_walk(WalkConfig(terrain="flat", policy=spec, max_sim_time=2.0))
+    counting = plugin_factory(spec)
+    assert out.record["policy"] == spec
+    assert counting.prepared == 1, "the planner prepares its policy once for its map"
+    assert counting.calls == len(out.decision_latencies_s) > 0, \
+        "every decision of the walk must come from the plugin"
+
+
+@pytest.mark.integration
+def test_cli_walk_and_evaluate_with_the_example_plugin(run_cli, tmp_path):
+    spec = f"{EXAMPLE}:EdgeAvoidingPolicy"
+    p = run_cli("walk", "--terrain", "flat", "--policy", spec, "--max-sim-time", "1.5",
+                "--no-progress", "--json", tmp_path / "w.json")
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert json.loads((tmp_path / "w.json").read_text())["policy"] == spec
+    p = run_cli("walk", "--policy", "missing_file.py:Make")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "missing_file.py" in p.stderr
+    out = tmp_path / "ev"
+    p = run_cli("evaluate", "--terrains", "flat", "--policies", spec, "nominal", "--runs", "1",
+                "--max-sim-time", "1.0", "--jobs", "2", "--no-progress", "--out", out)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = json.loads((out / "summary.json").read_text())["rows"]
+    assert [r["policy"] for r in rows] == [spec, "nominal"]
+    assert (out / "runs" / "flat__edge_avoiding_policy.EdgeAvoidingPolicy__seed0.json").is_file()
+    record = json.loads((out / "runs.json").read_text())[0]
+    assert record["policy"] == spec and record["footholds"] > 0
+
+
+def test_evaluate_refuses_two_plugins_with_one_file_name(tmp_path):
+    from footdrake.experiment.evaluate import plan_runs
+
+    specs = []
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "my_policies.py").write_text(COUNTING)
+        specs.append(f"{tmp_path / folder / 'my_policies.py'}:Counting")
+    assert [s.name for s in plan_runs(["flat"], specs[:1], 1, 0)] == \
+        ["flat__my_policies.Counting__seed0"]
+    with pytest.raises(InputError, match="same file name"):
+        plan_runs(["flat"], specs, 1, 0)
