@@ -38,7 +38,6 @@ from footdrake.io import (
 )
 from footdrake.planning.registry import (
     LEARNED_POLICIES,
-    POLICY_NAMES,
     check_policy,
     policy_label,
     policy_source_sha256,
@@ -47,7 +46,6 @@ from footdrake.planning.registry import (
 RUN_FORMAT = "footdrake-run/1"
 SUMMARY_FORMAT = "footdrake-evaluate/1"
 
-POLICIES = POLICY_NAMES
 TEST_TERRAINS = ("terrain1", "terrain2", "terrain3", "terrain4")
 
 # The fields of a run's configuration that must agree between a recorded run and a
@@ -66,7 +64,7 @@ class RunSpec:
     Attributes:
       terrain: the terrain as given (built-in name or terrain file path).
       label: the terrain's name in file names (the built-in name or the file's stem).
-      policy: one of POLICIES, or a plugin policy (planning/registry.py).
+      policy: a built-in policy or a plugin (planning/registry.py).
       seed: the run's seed (``seed + k`` for run k).
     """
 
