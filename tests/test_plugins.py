@@ -50,6 +50,10 @@ COUNTING = textwrap.dedent('''
 
     def not_a_policy():
         return 42
+
+
+    def refusing(model_path=None):
+        raise FileNotFoundError(f"no model at {model_path}")
 ''')
 
 
@@ -101,6 +105,8 @@ def test_a_broken_plugin_file_or_factory_is_an_input_error(tmp_path, plugin_file
         check_policy(f"{broken}:f")
     with pytest.raises(InputError, match="has no choose"):
         make_policy(f"{plugin_file}:not_a_policy", None, None, SimConfig())
+    with pytest.raises(InputError, match="factory raised FileNotFoundError: no model at m.json"):
+        make_policy(f"{plugin_file}:refusing", None, "m.json", SimConfig())
 
 
 def test_labels_and_source_hashes(plugin_file):
@@ -146,6 +152,8 @@ def test_cli_walk_and_evaluate_with_the_example_plugin(run_cli, tmp_path):
     assert (out / "runs" / "flat__edge_avoiding_policy.EdgeAvoidingPolicy__seed0.json").is_file()
     record = json.loads((out / "runs.json").read_text())[0]
     assert record["policy"] == spec and record["footholds"] > 0
+    assert "| edge_avoiding_policy.EdgeAvoidingPolicy | nominal |" in \
+        (out / "tables.md").read_text(), "a plugin's column is headed stem.FACTORY"
 
 
 def test_evaluate_refuses_two_plugins_with_one_file_name(tmp_path):

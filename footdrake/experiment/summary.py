@@ -48,6 +48,17 @@ POLICY_LABELS = {
     "expert": "expert (oracle)",
 }
 
+
+
+def policy_header(policy: str) -> str:
+    """A policy's name in table headers and legends: POLICY_LABELS for the built-in ones,
+    ``stem.FACTORY`` for a plugin (planning/registry.policy_label; the records keep the
+    full name)."""
+    from footdrake.planning.registry import policy_label
+
+    return POLICY_LABELS.get(policy) or policy_label(policy)
+
+
 _FIGURE_METRICS = {
     "collisions": (4, "Number of collisions per run", "collisions"),
     "falls": (5, "Number of fall-overs per run", "fall-overs"),
@@ -186,7 +197,7 @@ def tables_markdown(
         if metric == "success_rate" and uniform_runs and run_counts:
             n = next(iter(run_counts))
             heading += f" (out of {n} run{'s' if n != 1 else ''})"
-        header = ["Terrain"] + [POLICY_LABELS.get(p, p) for p in columns]
+        header = ["Terrain"] + [policy_header(p) for p in columns]
         show_decrement = with_decrement and metric in decrement_metrics
         if show_decrement:
             header.append("Decrement")
@@ -290,7 +301,7 @@ def plot_counts(records: Iterable[dict], metric: str, path: str | os.PathLike) -
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle(f"Figure {number}. {title}")
     # One legend for all panels, outside them, listing every policy (even all-zero ones).
-    handles = [Patch(color=colors[p], label=POLICY_LABELS.get(p, p)) for p in policies]
+    handles = [Patch(color=colors[p], label=policy_header(p)) for p in policies]
     if handles:
         fig.legend(handles=handles, loc="outside lower center", ncols=len(handles),
                    frameon=False)

@@ -147,7 +147,11 @@ def _make_plugin(name: str, model_path: str | None, sim):
         params = {}
     takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
     offered = {"model_path": model_path, "sim": sim}
-    policy = factory(**{k: v for k, v in offered.items() if takes_any or k in params})
+    try:
+        policy = factory(**{k: v for k, v in offered.items() if takes_any or k in params})
+    except Exception as e:  # the plugin refused its inputs (a missing model file, ...)
+        raise InputError("--policy", name, f"the factory raised {type(e).__name__}: {e}") \
+            from None
     if not callable(getattr(policy, "choose", None)):
         raise InputError("--policy", name, f"the factory returned a {type(policy).__name__}, "
                          "which has no choose(state, candidates, height_map, goal_xy)")
