@@ -16,7 +16,7 @@ from pydrake.systems.analysis import Simulator
 from threadpoolctl import threadpool_limits
 
 from footdrake.monitor.events import CHANNELS
-from footdrake.planning.registry import make_policy
+from footdrake.planning.registry import make_policy, policy_label
 from footdrake.sim.config import SimConfig
 from footdrake.sim.diagram import MakeWalkDiagram, WalkDiagram, set_walk_pose, standing_pose
 from footdrake.terrain.builtin import resolve_terrain
@@ -147,7 +147,7 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
     bar = None
     if config.progress:
         from tqdm import tqdm
-        bar = tqdm(total=round(max_t, 1), unit="sim s", desc=f"{terrain.name}/{config.policy}",
+        bar = tqdm(total=round(max_t, 1), unit="sim s", desc=f"{terrain.name}/{policy_label(config.policy)}",
                    leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
                    "{n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     start_progress = float(terrain.progress(xy))
