@@ -148,7 +148,8 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
     if config.progress:
         from tqdm import tqdm
         bar = tqdm(total=round(max_t, 1), unit="sim s",
-                   desc=f"{terrain.name}/{policy_label(config.policy)}", leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
+                   desc=f"{terrain.name}/{policy_label(config.policy)}", leave=False,
+                   bar_format="{desc}: {percentage:3.0f}%|{bar}| "
                    "{n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     start_progress = float(terrain.progress(xy))
     reached = False
