@@ -49,7 +49,6 @@ POLICY_LABELS = {
 }
 
 
-
 def policy_header(policy: str) -> str:
     """A policy's name in table headers and legends: POLICY_LABELS for the built-in ones,
     ``stem.FACTORY`` for a plugin (planning/registry.policy_label; the records keep the

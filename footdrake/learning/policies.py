@@ -48,6 +48,15 @@ def _pool(candidates: Candidates) -> np.ndarray | None:
     return idx if 0 < idx.size < len(candidates) else None
 
 
+def _subset(candidates: Candidates, idx: np.ndarray | None):
+    """(footholds, next states, reachable) of the candidates ``idx``; None is all of them,
+    as they are (no copy)."""
+    if idx is None:
+        return candidates.p_WF, candidates.next_states, candidates.reachable
+    idx = np.asarray(idx)
+    return candidates.p_WF[idx], candidates.next_states.take(idx), candidates.reachable[idx]
+
+
 def _argmax(scores: np.ndarray, idx: np.ndarray | None) -> int:
     """The candidate with the highest score, ``scores`` over the pool ``idx`` (_pool)."""
     k = int(scores.argmax())
@@ -79,11 +88,7 @@ class RankingPolicy:
                goal_xy: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
         """R(f) = W^T x(f) for candidates ``idx`` (default all): (len(idx),)."""
         m = self.model
-        if idx is None:
-            p, nxt = candidates.p_WF, candidates.next_states
-        else:
-            idx = np.asarray(idx)
-            p, nxt = candidates.p_WF[idx], candidates.next_states.take(idx)
+        p, nxt, _ = _subset(candidates, idx)
         X = ranking_features(nxt, p,
                              candidates.p_WF[candidates.nominal_index], goal_xy, height_map,
                              m.feature_config, m.template_config, _NO_TEMPLATES)
@@ -122,12 +127,7 @@ class ValueFunctionPolicy:
                goal_xy: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
         """R(s, a) + gamma V-hat(F(s, a)) for candidates ``idx`` (default all)."""
         m = self.model
-        if idx is None:
-            p, nxt, ok = candidates.p_WF, candidates.next_states, candidates.reachable
-        else:
-            idx = np.asarray(idx)
-            p, nxt = candidates.p_WF[idx], candidates.next_states.take(idx)
-            ok = candidates.reachable[idx]
+        p, nxt, ok = _subset(candidates, idx)
         r = reward(state, p, nxt, ok, goal_xy, height_map, m.crawl, m.reward_weights)
         tail = 0.0
         if self._templates is not None and len(self._templates):
