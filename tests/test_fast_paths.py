@@ -1,11 +1,12 @@
 """The decision's fast paths agree with the plain computations they replace: the
 per-map template-score layer, the step-edge layers, the per-coordinate height look-ups,
-the in-place clipping, and the planner preparing its policy once per map."""
+the in-place clipping, the reductions over short axes, the cached joint bounds, and the
+planner preparing its policy once per map."""
 
 import numpy as np
 import pytest
 
-from footdrake.fastmath import clip_inplace, select
+from footdrake.fastmath import clip_inplace, reduce_last, select
 from footdrake.gait.crawl import CRAWL_ORDER, standing_feet_xy
 from footdrake.learning.features import _edge_distance_windows, step_edge_distance
 from footdrake.learning.model import default_model_path, load_model
@@ -156,6 +157,55 @@ def test_clip_inplace():
     out = clip_inplace(a, -1.0, 1.0)
     assert out is a and a.tolist() == [-1.0, 0.5, 1.0], "arrays are clipped in place"
     assert clip_inplace(5.0, 0.0, 1.0) == 1.0 and clip_inplace(np.float64(-3), 0, 1) == 0
+
+
+@pytest.mark.parametrize("shape", [(135, 2), (135, 3), (135, 4), (135, 6, 3), (4,), (7, 1),
+                                   (0, 3), (135, 15)])
+def test_reduce_last_is_numpys_reduction_bit_for_bit(shape):
+    rng = np.random.default_rng(2)
+    a = rng.normal(size=shape) * rng.uniform(0, 1e3, size=shape)
+    for ufunc in (np.minimum, np.maximum) + ((np.add,) if shape[-1] < 8 else ()):
+        assert np.array_equal(reduce_last(ufunc, a), ufunc.reduce(a, axis=-1)), (
+            f"{ufunc.__name__} over the last axis of {shape} differs from numpy's reduce")
+    b = a > -0.3
+    assert np.array_equal(reduce_last(np.logical_and, b), b.all(-1)), "and differs from .all"
+    # The sum is numpy's own only below 8 terms (numpy sums pairwise beyond): in order.
+    if shape[-1] >= 2:
+        seq = a[..., 0] + a[..., 1]
+        for j in range(2, shape[-1]):
+            seq = seq + a[..., j]
+        assert np.array_equal(reduce_last(np.add, a), seq), "the sum is not taken in order"
+
+
+def test_joint_bounds_are_table1_less_the_margin_per_leg():
+    from footdrake.robot.kinematics import limit_bounds
+    from footdrake.robot.model import JOINT_LIMITS
+
+    legs = np.array([0, 0, 0, 1, 2, 3])
+    bounds = limit_bounds(legs, 0.05)
+    for j, (lo, hi) in enumerate(bounds):
+        np.testing.assert_array_equal(lo, JOINT_LIMITS[legs, j, 0] + 0.05)
+        np.testing.assert_array_equal(hi, JOINT_LIMITS[legs, j, 1] - 0.05)
+    assert limit_bounds(legs, 0.05) is bounds, "the bounds are made once per legs and margin"
+    # Same bytes, another shape or another margin: other bounds.
+    assert limit_bounds(legs.reshape(2, 3), 0.05)[0][0].shape == (2, 3)
+    assert limit_bounds(legs, 0.0)[0][0][0] == JOINT_LIMITS[0, 0, 0]
+    assert limit_bounds(2, 0.0)[1] == tuple(JOINT_LIMITS[2, 1])
+
+
+def test_rotation_matrices_are_drakes_roll_pitch_yaw():
+    from pydrake.math import RollPitchYaw
+
+    from footdrake.robot.kinematics import rpy_to_matrix
+
+    rng = np.random.default_rng(3)
+    rpy = rng.uniform(-1.5, 1.5, size=(20, 3))
+    R = rpy_to_matrix(rpy)
+    for r, Ri in zip(rpy, R, strict=True):
+        np.testing.assert_allclose(Ri, RollPitchYaw(r).ToRotationMatrix().matrix(), atol=1e-15,
+                                   err_msg="a batch rotation is not Drake's RollPitchYaw")
+        np.testing.assert_allclose(rpy_to_matrix(r), Ri, atol=1e-15,
+                                   err_msg="one pose and a batch give other rotations")
 
 
 def test_select_is_np_where_over_leading_axes():

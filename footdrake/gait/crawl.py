@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.fastmath import clip_inplace, select
+from footdrake.fastmath import clip_inplace, reduce_last, select
 from footdrake.robot.model import LEGS, p_BH
 
 # Crawl sequence: each hind leg is followed by the front leg on the same side, which keeps
@@ -87,7 +87,7 @@ def _edges(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _sq(v: np.ndarray) -> np.ndarray:
     """Squared norms over the last axis (faster than np.linalg.norm on small arrays)."""
-    return np.add.reduce(v * v, -1)
+    return reduce_last(np.add, v * v)
 
 
 def _twice_signed_area(e: np.ndarray) -> np.ndarray:
@@ -111,8 +111,8 @@ def triangle_incenter(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Incentre and inradius of triangles tri (..., 3, 2): the point of largest margin."""
     e, length = _edges(tri)
     # Each vertex is weighted by the length of the side opposite it (edge i + 1).
-    p = np.maximum(length.sum(-1), 1e-12)
-    center = np.add.reduce(length[..., _NEXT, None] * tri, -2) / p[..., None]
+    p = np.maximum(reduce_last(np.add, length), 1e-12)
+    center = reduce_last(np.add, (length[..., _NEXT, None] * tri).swapaxes(-1, -2)) / p[..., None]
     return center, np.abs(_twice_signed_area(e)) / p
 
 
@@ -121,7 +121,7 @@ def support_margin(p_xy: np.ndarray, tri: np.ndarray) -> np.ndarray:
     the distance to the nearest edge (the static stability margin)."""
     e, length = _edges(tri)
     r = np.asarray(p_xy, float)[..., None, :] - tri  # vertex i to the point
-    return (_inward_cross(e, r) / np.maximum(length, 1e-12)).min(-1)
+    return reduce_last(np.minimum, _inward_cross(e, r) / np.maximum(length, 1e-12))
 
 
 def stance_triangle(p_WF: np.ndarray, swing_leg) -> np.ndarray:
@@ -147,9 +147,9 @@ def closest_point_in_triangle(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     e = tri[..., _NEXT, :] - tri
     r = p[..., None, :] - tri
     area2 = _twice_signed_area(e)
-    inside = (_inward_cross(e, r, area2) >= 0).all(-1) & (area2 != 0)
+    inside = reduce_last(np.logical_and, _inward_cross(e, r, area2) >= 0) & (area2 != 0)
     # The nearest point of each edge, then the nearest edge (the first one on ties).
-    t = clip_inplace(np.add.reduce(r * e, -1) / np.maximum(_sq(e), 1e-12), 0, 1)
+    t = clip_inplace(reduce_last(np.add, r * e) / np.maximum(_sq(e), 1e-12), 0, 1)
     q = tri + t[..., None] * e
     k = _sq(p[..., None, :] - q).argmin(-1)
     q = q.reshape(-1, 3, 2)
@@ -168,7 +168,8 @@ def body_xy_in_support(p_WF: np.ndarray, swing_leg, margin: float) -> np.ndarray
     """
     p_WF = np.asarray(p_WF, float)
     tri = stance_triangle(p_WF, swing_leg)
-    centroid = p_WF[..., :2].sum(-2) * 0.25  # the four feet (sum: no mean wrapper)
+    # The four feet's centroid, summed in order (as .sum(-2), without its per-row loops).
+    centroid = reduce_last(np.add, p_WF[..., :2].swapaxes(-1, -2)) * 0.25
     if tri.ndim == 2:
         return _body_xy_in_support_one(tri, centroid, margin)
     center, r = triangle_incenter(tri)

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.fastmath import reduce_last
 from footdrake.planning.state import StateBatch
 from footdrake.robot.kinematics import rpy_to_matrix
 from footdrake.robot.model import BODY_SIZE, SHANK_LENGTH, THIGH_LENGTH, p_BH
@@ -123,15 +124,15 @@ def linear_features(batch: StateBatch, goal_xy: np.ndarray, height_map: HeightMa
     R = batch.R_WB  # (n, 3, 3), shared with the body clearance
     off = batch.p_BF - p_BH  # (n, 4, 3) hip to foot-sphere centre
     sq = off * off
-    ext = np.sqrt(sq.sum(-1).max(-1)) / (THIGH_LENGTH + SHANK_LENGTH)
-    hip_off = (sq[..., 0] + sq[..., 1]).sum(-1) * 0.25
+    ext = np.sqrt(reduce_last(np.maximum, reduce_last(np.add, sq))) / (THIGH_LENGTH + SHANK_LENGTH)
+    hip_off = reduce_last(np.add, sq[..., 0] + sq[..., 1]) * 0.25
     phi = np.empty((len(p_WB), len(LINEAR_FEATURE_NAMES)))
     phi[:, 0] = -feet_d
     phi[:, 1] = -body_d
     phi[:, 2] = margin
     phi[:, 3] = np.abs(rpy[:, 0])
     phi[:, 4] = np.abs(rpy[:, 1])
-    phi[:, 5] = z.max(-1) - z.min(-1)
+    phi[:, 5] = reduce_last(np.maximum, z) - reduce_last(np.minimum, z)
     phi[:, 6] = _body_clearance(p_WB, R, height_map)
     phi[:, 7] = ext
     phi[:, 8] = hip_off
@@ -142,7 +143,8 @@ def feet_goal_distance(p_WF: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
     """(...,) mean xy distance of the feet p_WF (..., 4, 3) to the goal (2,)."""
     # One coordinate at a time, and a sum over the four feet: about three times faster on
     # a decision's batch than a (..., 2) difference and a mean.
-    return np.hypot(p_WF[..., 0] - goal_xy[0], p_WF[..., 1] - goal_xy[1]).sum(-1) * 0.25
+    return reduce_last(np.add, np.hypot(p_WF[..., 0] - goal_xy[0],
+                                        p_WF[..., 1] - goal_xy[1])) * 0.25
 
 
 # Bottom face of the body: a 5 x 3 grid in the body frame.
@@ -162,7 +164,7 @@ def _body_clearance(p_WB: np.ndarray, R: np.ndarray, height_map: HeightMap) -> n
     # batch of n 3 x 3 products costs three times more): (n, 3, 15), coordinates apart.
     pts = (R.reshape(-1, 3) @ _P_B_BOTTOM.T).reshape(len(p_WB), 3, -1) + p_WB[:, :, None]
     gap = pts[:, 2] - height_map.heights_at(pts[:, 0], pts[:, 1])
-    return np.minimum(gap.min(-1), BODY_CLEARANCE_CAP)
+    return np.minimum(reduce_last(np.minimum, gap), BODY_CLEARANCE_CAP)
 
 
 def step_edge_distance(height_map: HeightMap, xy: np.ndarray, radius: float,

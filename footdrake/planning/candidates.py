@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.fastmath import select
+from footdrake.fastmath import reduce_last, select
 from footdrake.gait.crawl import CrawlConfig, body_height_and_tilt, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
@@ -151,7 +151,7 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     p_B = np.empty((n, 6, 3))
     p_B[:, :2] = points_in_body(swing, p_sw, R_sw)
     p_B[:, 2:] = nxt.p_BF  # kept with the states: the value's features read them too
-    ok = leg_ik(p_B, _IK_LEGS[leg])[1].all(-1)
+    ok = reduce_last(np.logical_and, leg_ik(p_B, _IK_LEGS[leg])[1])
     return Candidates(p_WF=p, reachable=ok, nominal_index=config.nominal_index,
                       next_states=nxt, swing_p_WB=p_sw, swing_rpy_WB=rpy_sw,
                       grid_x=config.grid_x)

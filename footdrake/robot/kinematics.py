@@ -26,18 +26,23 @@ def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
         return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
                          [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
                          [-sp, cp * sr, cp * cr]])
-    r, p, y = rpy[..., 0], rpy[..., 1], rpy[..., 2]
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    # Cosines and sines of the three angles in one call each, and each entry written in
+    # place by its last operation: half the calls of the entry-by-entry formulas (the
+    # candidates' next states need one rotation each, every decision), the same numbers.
+    c, s = np.cos(rpy), np.sin(rpy)
+    cr, cp, cy = c[..., 0], c[..., 1], c[..., 2]
+    sr, sp, sy = s[..., 0], s[..., 1], s[..., 2]
+    cy_sp, sy_sp = cy * sp, sy * sp
     R = np.empty(rpy.shape[:-1] + (3, 3))
-    R[..., 0, 0] = cy * cp
-    R[..., 0, 1] = cy * sp * sr - sy * cr
-    R[..., 0, 2] = cy * sp * cr + sy * sr
-    R[..., 1, 0] = sy * cp
-    R[..., 1, 1] = sy * sp * sr + cy * cr
-    R[..., 1, 2] = sy * sp * cr - cy * sr
-    R[..., 2, 0] = -sp
-    R[..., 2, 1] = cp * sr
-    R[..., 2, 2] = cp * cr
+    np.multiply(cy, cp, out=R[..., 0, 0])
+    np.subtract(cy_sp * sr, sy * cr, out=R[..., 0, 1])
+    np.add(cy_sp * cr, sy * sr, out=R[..., 0, 2])
+    np.multiply(sy, cp, out=R[..., 1, 0])
+    np.add(sy_sp * sr, cy * cr, out=R[..., 1, 1])
+    np.subtract(sy_sp * cr, cy * sr, out=R[..., 1, 2])
+    np.negative(sp, out=R[..., 2, 0])
+    np.multiply(cp, sr, out=R[..., 2, 1])
+    np.multiply(cp, cr, out=R[..., 2, 2])
     return R
 
 
@@ -58,15 +63,36 @@ def feet_in_body(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.n
     return points_in_body(p_WF, p_WB, rpy_to_matrix(rpy_WB))
 
 
-def reach_ok(q: np.ndarray, d2: np.ndarray, ok: np.ndarray, limits: np.ndarray,
-             limits_margin: float, reach_margin: float) -> np.ndarray:
-    """IK succeeded (``ok``), joints ``q`` (..., 3) inside Table 1's ``limits`` by a margin,
-    and the leg neither beyond full extension (less a margin) nor folded closer than 4 cm
-    to its hip (``d2``: the squared hip-to-foot distance)."""
-    inside = ((q >= limits[..., 0] + limits_margin)
-              & (q <= limits[..., 1] - limits_margin)).all(-1)
+def reach_ok(angles, d2: np.ndarray, ok: np.ndarray, bounds, reach_margin: float) -> np.ndarray:
+    """IK succeeded (``ok``), the three joint angles ``angles`` (hip roll, hip pitch, knee:
+    arrays (...) each) inside their ``bounds`` (limit_bounds: Table 1's limits less a
+    margin), and the leg neither beyond full extension (less a margin) nor folded closer
+    than 4 cm to its hip (``d2``: the squared hip-to-foot distance)."""
     reach = THIGH_LENGTH + SHANK_LENGTH - reach_margin
-    return ok & inside & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04)
+    res = ok & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04)
+    # Joint by joint on the angles' own contiguous arrays: a test over a (..., 3) array and
+    # its .all(-1) cost several times more (footdrake/fastmath.py).
+    for angle, (lo, hi) in zip(angles, bounds, strict=True):
+        res &= angle >= lo
+        res &= angle <= hi
+    return res
+
+
+_BOUNDS: dict[tuple, tuple] = {}
+
+
+def limit_bounds(leg, limits_margin: float) -> tuple:
+    """Per joint (hip roll, hip pitch, knee), the (lower, upper) bounds of Table 1's limits
+    narrowed by ``limits_margin`` [rad], for legs ``leg`` (an index or an array of them):
+    arrays of leg's shape, made once per legs and margin (a decision asks for the same
+    few)."""
+    key = ((leg.shape, leg.dtype.str, leg.tobytes()) if isinstance(leg, np.ndarray) else int(leg),
+           float(limits_margin))
+    if key not in _BOUNDS:
+        lim = JOINT_LIMITS[leg]
+        _BOUNDS[key] = tuple((lim[..., j, 0] + limits_margin, lim[..., j, 1] - limits_margin)
+                             for j in range(3))
+    return _BOUNDS[key]
 
 
 def legs_ik(p_BF: np.ndarray, limits_margin: float = 0.05, reach_margin: float = 0.005):
@@ -85,7 +111,7 @@ def leg_ik(p_BF: np.ndarray, leg, limits_margin: float = 0.05, reach_margin: flo
     phi, t1, t2, d2, ok = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
     q = np.empty(phi.shape + (3,))
     q[..., 0], q[..., 1], q[..., 2] = phi, t1, t2
-    return q, reach_ok(q, d2, ok, JOINT_LIMITS[leg], limits_margin, reach_margin)
+    return q, reach_ok((phi, t1, t2), d2, ok, limit_bounds(leg, limits_margin), reach_margin)
 
 
 def feet_reachable(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray,

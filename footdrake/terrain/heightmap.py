@@ -180,11 +180,15 @@ class HeightMap:
         through it)."""
         a = np.asarray(a_xy, float)
         b = np.asarray(b_xy, float)
-        s = _fractions(samples)
-        # One coordinate at a time (see heights_at): (..., samples) each.
-        x = a[..., 0, None] + s * (b[..., 0] - a[..., 0])[..., None]
-        y = a[..., 1, None] + s * (b[..., 1] - a[..., 1])[..., None]
-        return self.max_filtered(half_width).heights_at(x, y).max(-1)
+        dx = b[..., 0] - a[..., 0]
+        dy = b[..., 1] - a[..., 1]
+        # One coordinate at a time (see heights_at), (samples, ...) each: the samples along
+        # the leading axis, so that the max over them runs over whole rows (a max over a
+        # short last axis runs one loop per segment, several times slower).
+        s = _fractions(samples).reshape((-1,) + (1,) * dx.ndim)
+        x = a[..., 0] + s * dx
+        y = a[..., 1] + s * dy
+        return np.maximum.reduce(self.max_filtered(half_width).heights_at(x, y), axis=0)
 
 
 _FRACTIONS: dict[int, np.ndarray] = {}
