@@ -178,8 +178,7 @@ def test_reduce_last_is_numpys_reduction_bit_for_bit(shape):
 
 
 def test_joint_bounds_are_table1_less_the_margin_per_leg():
-    from footdrake.robot.kinematics import limit_bounds
-    from footdrake.robot.model import JOINT_LIMITS
+    from footdrake.robot.model import JOINT_LIMITS, limit_bounds, within_limits
 
     legs = np.array([0, 0, 0, 1, 2, 3])
     bounds = limit_bounds(legs, 0.05)
@@ -191,6 +190,14 @@ def test_joint_bounds_are_table1_less_the_margin_per_leg():
     assert limit_bounds(legs.reshape(2, 3), 0.05)[0][0].shape == (2, 3)
     assert limit_bounds(legs, 0.0)[0][0][0] == JOINT_LIMITS[0, 0, 0]
     assert limit_bounds(2, 0.0)[1] == tuple(JOINT_LIMITS[2, 1])
+    # Angles at the bounds pass, a hair beyond fails, joint by joint.
+    lo = np.array([b[0] for b in bounds])  # (3, 6)
+    ok = within_limits(lo, bounds, np.ones(6, bool))
+    assert ok.all(), "angles at the lower bounds count as inside"
+    for j in range(3):
+        q = lo.copy()
+        q[j] -= 1e-9
+        assert not within_limits(q, bounds, np.ones(6, bool)).any(), f"joint {j} below its bound"
 
 
 def test_rotation_matrices_are_drakes_roll_pitch_yaw():

@@ -8,12 +8,13 @@ import numpy as np
 
 from footdrake.robot.model import (
     FOOT_RADIUS,
-    JOINT_LIMITS,
     KNEE_SIGN,
     SHANK_LENGTH,
     THIGH_LENGTH,
     leg_ik_angles,
+    limit_bounds,
     p_BH,
+    within_limits,
 )
 
 
@@ -69,30 +70,7 @@ def reach_ok(angles, d2: np.ndarray, ok: np.ndarray, bounds, reach_margin: float
     margin), and the leg neither beyond full extension (less a margin) nor folded closer
     than 4 cm to its hip (``d2``: the squared hip-to-foot distance)."""
     reach = THIGH_LENGTH + SHANK_LENGTH - reach_margin
-    res = ok & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04)
-    # Joint by joint on the angles' own contiguous arrays: a test over a (..., 3) array and
-    # its .all(-1) cost several times more (footdrake/fastmath.py).
-    for angle, (lo, hi) in zip(angles, bounds, strict=True):
-        res &= angle >= lo
-        res &= angle <= hi
-    return res
-
-
-_BOUNDS: dict[tuple, tuple] = {}
-
-
-def limit_bounds(leg, limits_margin: float) -> tuple:
-    """Per joint (hip roll, hip pitch, knee), the (lower, upper) bounds of Table 1's limits
-    narrowed by ``limits_margin`` [rad], for legs ``leg`` (an index or an array of them):
-    arrays of leg's shape, made once per legs and margin (a decision asks for the same
-    few)."""
-    key = ((leg.shape, leg.dtype.str, leg.tobytes()) if isinstance(leg, np.ndarray) else int(leg),
-           float(limits_margin))
-    if key not in _BOUNDS:
-        lim = JOINT_LIMITS[leg]
-        _BOUNDS[key] = tuple((lim[..., j, 0] + limits_margin, lim[..., j, 1] - limits_margin)
-                             for j in range(3))
-    return _BOUNDS[key]
+    return within_limits(angles, bounds, ok & (d2 <= reach * reach) & (d2 >= 0.04 * 0.04))
 
 
 def legs_ik(p_BF: np.ndarray, limits_margin: float = 0.05, reach_margin: float = 0.005):

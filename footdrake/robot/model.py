@@ -41,6 +41,35 @@ BODY_MASS = 1.8
 TOTAL_MASS = 2.7
 
 
+_BOUNDS: dict[tuple, tuple] = {}
+
+
+def limit_bounds(leg, limits_margin: float) -> tuple:
+    """Per joint (hip roll, hip pitch, knee), the (lower, upper) bounds of Table 1's limits
+    narrowed by ``limits_margin`` [rad], for legs ``leg`` (an index or an array of them):
+    arrays of leg's shape, made once per legs and margin (a decision asks for the same
+    few)."""
+    key = ((leg.shape, leg.dtype.str, leg.tobytes()) if isinstance(leg, np.ndarray) else int(leg),
+           float(limits_margin))
+    if key not in _BOUNDS:
+        lim = JOINT_LIMITS[leg]
+        _BOUNDS[key] = tuple((lim[..., j, 0] + limits_margin, lim[..., j, 1] - limits_margin)
+                             for j in range(3))
+    return _BOUNDS[key]
+
+
+def within_limits(angles, bounds, ok: np.ndarray) -> np.ndarray:
+    """``ok`` (a bool array, written in place and returned) and-ed with whether the three
+    joint angles ``angles`` (hip roll, hip pitch, knee: arrays broadcasting to ``ok``) lie
+    inside their ``bounds`` (limit_bounds)."""
+    # Joint by joint on the angles' own contiguous arrays: a test over a (..., 3) array and
+    # its .all(-1) cost several times more (footdrake/fastmath.py).
+    for angle, (lo, hi) in zip(angles, bounds, strict=True):
+        ok &= angle >= lo
+        ok &= angle <= hi
+    return ok
+
+
 def urdf_path() -> Path:
     """Path of models/quadruped.urdf, from a checkout or an installed wheel."""
     return Path(str(resources.files("footdrake.models").joinpath("quadruped.urdf")))
@@ -102,7 +131,8 @@ def legs_inverse_kinematics(p_BF: np.ndarray, limits_margin: float = 0.0):
     """
     p_HF = np.asarray(p_BF, dtype=float) - p_BH
     q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN)
-    lo = JOINT_LIMITS[..., 0] + limits_margin
-    hi = JOINT_LIMITS[..., 1] - limits_margin
-    ok = ok & np.all((q >= lo) & (q <= hi), axis=-1)
-    return q, ok
+    return q, within_limits(q.transpose(q.ndim - 1, *range(q.ndim - 1)),
+                            limit_bounds(_ALL_LEGS, limits_margin), ok)
+
+
+_ALL_LEGS = np.arange(4)
