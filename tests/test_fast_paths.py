@@ -186,6 +186,9 @@ def test_joint_bounds_are_table1_less_the_margin_per_leg():
         np.testing.assert_array_equal(lo, JOINT_LIMITS[legs, j, 0] + 0.05)
         np.testing.assert_array_equal(hi, JOINT_LIMITS[legs, j, 1] - 0.05)
     assert limit_bounds(legs, 0.05) is bounds, "the bounds are made once per legs and margin"
+    many = np.zeros((40, 9), int)  # the oracle's search: one leg per node and candidate
+    assert limit_bounds(many, 0.0) is not limit_bounds(many, 0.0), "large leg arrays are kept"
+    assert not bounds[0][0].flags.writeable, "kept bounds can be written"
     # Same bytes, another shape or another margin: other bounds.
     assert limit_bounds(legs.reshape(2, 3), 0.05)[0][0].shape == (2, 3)
     assert limit_bounds(legs, 0.0)[0][0][0] == JOINT_LIMITS[0, 0, 0]

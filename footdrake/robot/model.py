@@ -47,15 +47,26 @@ _BOUNDS: dict[tuple, tuple] = {}
 def limit_bounds(leg, limits_margin: float) -> tuple:
     """Per joint (hip roll, hip pitch, knee), the (lower, upper) bounds of Table 1's limits
     narrowed by ``limits_margin`` [rad], for legs ``leg`` (an index or an array of them):
-    arrays of leg's shape, made once per legs and margin (a decision asks for the same
-    few)."""
+    read-only arrays of leg's shape.  Kept for a single leg or a few (a decision asks
+    for the same ones every time); larger leg arrays (the oracle's search) are not kept."""
+    small = not isinstance(leg, np.ndarray) or leg.size <= _KEPT_LEGS
     key = ((leg.shape, leg.dtype.str, leg.tobytes()) if isinstance(leg, np.ndarray) else int(leg),
            float(limits_margin))
-    if key not in _BOUNDS:
-        lim = JOINT_LIMITS[leg]
-        _BOUNDS[key] = tuple((lim[..., j, 0] + limits_margin, lim[..., j, 1] - limits_margin)
-                             for j in range(3))
-    return _BOUNDS[key]
+    if small and key in _BOUNDS:
+        return _BOUNDS[key]
+    lim = JOINT_LIMITS[leg]
+    bounds = tuple((lim[..., j, 0] + limits_margin, lim[..., j, 1] - limits_margin)
+                   for j in range(3))
+    for pair in bounds:
+        for b in pair:
+            b.setflags(write=False)
+    if small:
+        _BOUNDS[key] = bounds
+    return bounds
+
+
+_KEPT_LEGS = 8
+"""limit_bounds keeps the bounds of leg arrays up to this size."""
 
 
 def within_limits(angles, bounds, ok: np.ndarray) -> np.ndarray:
