@@ -193,6 +193,7 @@ def test_joint_bounds_are_table1_less_the_margin_per_leg():
     assert limit_bounds(legs.reshape(2, 3), 0.05)[0][0].shape == (2, 3)
     assert limit_bounds(legs, 0.0)[0][0][0] == JOINT_LIMITS[0, 0, 0]
     assert limit_bounds(2, 0.0)[1] == tuple(JOINT_LIMITS[2, 1])
+    np.testing.assert_array_equal(limit_bounds([0, 2], 0.0)[2][0], JOINT_LIMITS[[0, 2], 2, 0])
     # Angles at the bounds pass, a hair beyond fails, joint by joint.
     lo = np.array([b[0] for b in bounds])  # (3, 6)
     ok = within_limits(lo, bounds, np.ones(6, bool))

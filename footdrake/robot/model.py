@@ -49,6 +49,8 @@ def limit_bounds(leg, limits_margin: float) -> tuple:
     narrowed by ``limits_margin`` [rad], for legs ``leg`` (an index or an array of them):
     read-only arrays of leg's shape.  Kept for a single leg or a few (a decision asks
     for the same ones every time); larger leg arrays (the oracle's search) are not kept."""
+    if not isinstance(leg, np.ndarray | int | np.integer):
+        leg = np.asarray(leg)  # a list or tuple of legs
     small = not isinstance(leg, np.ndarray) or leg.size <= _KEPT_LEGS
     key = ((leg.shape, leg.dtype.str, leg.tobytes()) if isinstance(leg, np.ndarray) else int(leg),
            float(limits_margin))
