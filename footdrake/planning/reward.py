@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.fastmath import clip_inplace
+from footdrake.fastmath import clip_inplace, reduce_last
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.learning.features import (
     feet_goal_distance,
@@ -119,7 +119,8 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
         pts = np.empty((k.size, 3, 3))  # (k, 3 points, xyz)
         pts[..., :2] = a[None, None, :2] + _APEX_FRACTIONS * (p[k, None, :2] - a[:2])
         pts[..., 2] = apex_z[k, None]
-        swing_collision[k] = ~leg_reachable(pts, leg, state.p_WB, state.rpy_WB).all(-1)
+        swing_collision[k] = ~reduce_last(np.logical_and,
+                                          leg_reachable(pts, leg, state.p_WB, state.rpy_WB))
 
     edge = step_edge_distance(height_map, p[:, :2], w.edge_clearance, w.edge_threshold)
 

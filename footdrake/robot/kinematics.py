@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from footdrake.robot.model import (
+    ALL_LEGS,
     FOOT_RADIUS,
     KNEE_SIGN,
     SHANK_LENGTH,
@@ -76,10 +77,7 @@ def reach_ok(angles, d2: np.ndarray, ok: np.ndarray, bounds, reach_margin: float
 def legs_ik(p_BF: np.ndarray, limits_margin: float = 0.05, reach_margin: float = 0.005):
     """Closed-form IK of all four legs for foot centres p_BF (..., 4, 3) in the body frame:
     (q (..., 4, 3), reachable (..., 4)) with reach_ok's margins."""
-    return leg_ik(p_BF, _ALL_LEGS, limits_margin, reach_margin)
-
-
-_ALL_LEGS = np.arange(4)
+    return leg_ik(p_BF, ALL_LEGS, limits_margin, reach_margin)
 
 
 def leg_ik(p_BF: np.ndarray, leg, limits_margin: float = 0.05, reach_margin: float = 0.005):

@@ -14,6 +14,9 @@ import numpy as np
 from footdrake.fastmath import clip_inplace
 
 LEGS: tuple[str, ...] = ("LF", "RF", "LH", "RH")
+ALL_LEGS = np.arange(len(LEGS))
+"""The leg indices 0 ... 3, for calls that take one leg index per foot (read-only)."""
+ALL_LEGS.setflags(write=False)
 JOINTS_PER_LEG: tuple[str, ...] = ("hip_roll", "hip_pitch", "knee")
 JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{j}" for leg in LEGS for j in JOINTS_PER_LEG)
 FOOT_FRAMES: tuple[str, ...] = tuple(f"{leg}_foot" for leg in LEGS)
@@ -144,8 +147,4 @@ def legs_inverse_kinematics(p_BF: np.ndarray, limits_margin: float = 0.0):
     """
     p_HF = np.asarray(p_BF, dtype=float) - p_BH
     q, ok = leg_inverse_kinematics(p_HF, KNEE_SIGN)
-    return q, within_limits(q.transpose(q.ndim - 1, *range(q.ndim - 1)),
-                            limit_bounds(_ALL_LEGS, limits_margin), ok)
-
-
-_ALL_LEGS = np.arange(4)
+    return q, within_limits(np.moveaxis(q, -1, 0), limit_bounds(ALL_LEGS, limits_margin), ok)
