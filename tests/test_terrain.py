@@ -185,6 +185,11 @@ MALFORMED = [
     (("heightmap", "heights"), [[0.01, -0.01]], "heightmap.heights[0][1]"),
     (("heightmap", "heights"), [[0.01, float("nan")]], "heightmap.heights[0][1]"),
     (("heightmap", "heights"), [[0.01, None]], "heightmap.heights[0][1]"),
+    # Too large to perceive: the field that reaches farthest from the start is named.
+    (("goal",), [1000.0, 0.0], "goal"),
+    (("boxes", 1, "size"), [1e9, 1e9, 0.05], "boxes[1].size"),
+    (("boxes", 0, "center"), [0.5, -60.0, 0.01], "boxes[0].center"),
+    (("heightmap", "resolution"), 1e6, "heightmap"),
 ]
 
 
@@ -196,6 +201,23 @@ def test_malformed_documents_name_the_field(path, value, field):
         terrain_from_dict(d, "bad.json")
     assert err.value.source == "bad.json"
     assert err.value.field == field, f"{path}={value!r}: named {err.value.field!r}: {err.value}"
+
+
+def test_terrain_extent_limits_hold_at_their_bounds():
+    # A 50 m course along x passes; 2 cm longer fails.  15 m x 15 m (225 m^2) passes; the
+    # same reaching 17 m across (255 m^2) fails on area though no axis exceeds 50 m.
+    doc = _doc()
+    doc["boxes"] = []
+    for goal, ok in (([49.98, 0.0], True), ([50.02, 0.0], False),
+                     ([15.0, 15.0], True), ([15.0, 17.0], False)):
+        doc["goal"] = goal
+        if ok:
+            terrain_from_dict(doc, "ok.json")
+            continue
+        with pytest.raises(InputError) as err:
+            terrain_from_dict(doc, "big.json")
+        assert err.value.field == "goal", f"goal {goal}: named {err.value.field!r}"
+        assert "at most 50 m" in err.value.message, err.value.message
 
 
 def test_the_valid_base_document_parses():

@@ -27,6 +27,12 @@ _BOX_KEYS = ("center", "size")
 _HEIGHTMAP_KEYS = ("origin", "resolution", "heights")
 EXTRAS_HEIGHTMAP = "heightmap"
 """Key of ``Terrain.extras`` holding the original ``"heightmap"`` object of a file."""
+MAX_SPAN = 50.0
+"""Largest extent [m] of a terrain (start, goal and boxes) along x or along y."""
+MAX_AREA = 250.0
+"""Largest area [m^2] of a terrain's xy bounding box.  Each run perceives it as a grid of
+1 cm cells (HeightMap); 250 m^2 is 2.5 million cells, some 20 MB per map layer, where a
+terrain far larger would exhaust memory in the middle of a run."""
 
 
 def _is_number(v: Any) -> bool:
@@ -162,11 +168,37 @@ def terrain_from_dict(d: Any, source: str) -> Terrain:
         boxes.append(Box(center=_vector(source, f"{prefix}.center", b["center"], 3),
                          size=_vector(source, f"{prefix}.size", b["size"], 3, positive=True)))
     extras = {}
+    fields = [f"boxes[{i}]" for i in range(len(boxes))]
     if "heightmap" in d:
         boxes.extend(_parse_heightmap(source, d["heightmap"]))
+        fields += ["heightmap"] * (len(boxes) - len(fields))
         extras[EXTRAS_HEIGHTMAP] = copy.deepcopy(d["heightmap"])
+    _check_extent(source, start, goal, boxes, fields)
     return Terrain(name=name, start=start, goal=goal, boxes=tuple(boxes),
                    description=description, extras=extras)
+
+
+def _check_extent(source: str, start, goal, boxes, fields) -> None:
+    """InputError unless start, goal and the boxes fit within MAX_SPAN and MAX_AREA; it
+    names the field that reaches farthest from the start."""
+    def fits(span) -> bool:
+        return span.max() <= MAX_SPAN and span.prod() <= MAX_AREA
+
+    pts = [np.asarray(start, float), np.asarray(goal, float)]
+    names = ["start", "goal"]
+    for b, f in zip(boxes, fields, strict=True):
+        if f != "heightmap":  # a box too large by itself, or one placed too far away
+            f += ".center" if fits(np.asarray(b.size[:2], float)) else ".size"
+        pts += [b.lower_xy, b.upper_xy]
+        names += [f, f]
+    pts = np.array(pts)
+    span = pts.max(0) - pts.min(0)
+    if fits(span):
+        return
+    field = names[int(np.abs(pts - pts[0]).max(1).argmax())]
+    raise InputError(source, field, f"the terrain would span {span[0]:.4g} m x {span[1]:.4g} m "
+                     f"(start, goal and boxes); at most {MAX_SPAN:g} m along each axis and "
+                     f"{MAX_AREA:g} m^2 in all")
 
 
 def load_terrain(path: str | os.PathLike) -> Terrain:
