@@ -1,15 +1,18 @@
-"""Atomic file writes, JSON reads that report bad files as InputError, file hashes."""
+"""Atomic file writes, JSON reads that report bad files as InputError, file hashes, and
+config dataclasses read from JSON objects."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
 from typing import Any
 
-from footdrake.errors import InputError
+from footdrake.errors import ConfigRangeError, InputError
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
@@ -91,3 +94,47 @@ def check_format(source: str, obj: Any, expected: str) -> dict:
     if fmt != expected:
         raise InputError(source, "format", f"expected {expected!r}, got {fmt!r}")
     return obj
+
+
+def config_from_json(cls, obj: Any, source: str, field: str):
+    """A config dataclass ``cls`` from a JSON object (the ``field`` of file ``source``).
+
+    Unknown keys are errors and missing keys take the dataclass's defaults; each value must
+    have its default's type (a bool, an integer, or a finite number for a float field).
+    The dataclass's own range checks (errors.check_ranges) then run.  Every problem is an
+    InputError naming the file and the full field, e.g. ``configs.reward.fall_margin``.
+    """
+    if not isinstance(obj, dict):
+        raise InputError(source, field, f"expected an object, got {describe_json_value(obj)}")
+    defaults = cls()
+    names = [f.name for f in dataclasses.fields(cls)]
+    kwargs = {}
+    for key, v in obj.items():
+        where = f"{field}.{key}"
+        if key not in names:
+            raise InputError(source, where, f"unknown key (allowed: {', '.join(names)})")
+        kind = type(getattr(defaults, key))
+        if kind is bool:
+            if not isinstance(v, bool):
+                raise InputError(source, where,
+                                 f"expected true or false, got {describe_json_value(v)}")
+        elif kind is int:
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise InputError(source, where,
+                                 f"expected an integer, got {describe_json_value(v)}")
+        elif kind is str:
+            if not isinstance(v, str):
+                raise InputError(source, where, f"expected a string, got {describe_json_value(v)}")
+        else:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise InputError(source, where, f"expected a number, got {describe_json_value(v)}")
+            if not math.isfinite(float(v)):
+                raise InputError(source, where, f"must be finite, got {v!r}")
+            v = float(v)
+        kwargs[key] = v
+    try:
+        return cls(**kwargs)
+    except ConfigRangeError as e:
+        raise InputError(source, f"{field}.{e.field}", e.message) from None
+    except (TypeError, ValueError) as e:
+        raise InputError(source, field, str(e)) from None

@@ -134,6 +134,19 @@ BAD_FILES = [
     ("demonstrations[3].expert", lambda d: d["demonstrations"][3].update(expert="robot")),
     ("demonstrations[3].expert", lambda d: d["demonstrations"][3].pop("expert")),
     ("demonstrations[3].notes", lambda d: d["demonstrations"][3].update(notes="x")),
+    # Finite but out of range: a config's own limits, positions off the terrain, angles.
+    ("crawl.stride", lambda d: d["crawl"].update(stride=-0.1)),
+    ("candidates.grid_x", lambda d: d["candidates"].update(grid_x=0)),
+    ("perception.resolution", lambda d: d["perception"].update(resolution=1e-4)),
+    ("demonstrations[3].candidates[5]",
+     lambda d: d["demonstrations"][3]["candidates"][5].__setitem__(1, 1e308)),
+    ("demonstrations[3].state.p_WF[2]",
+     lambda d: d["demonstrations"][3]["state"]["p_WF"][2].__setitem__(2, -5.0)),
+    ("demonstrations[3].state.p_WB", lambda d: d["demonstrations"][3]["state"]["p_WB"]
+     .__setitem__(0, -40.0)),
+    ("demonstrations[3].goal", lambda d: d["demonstrations"][3].update(goal=[300.0, 0.0])),
+    ("demonstrations[3].state.rpy_WB[0]", lambda d: d["demonstrations"][3]["state"]["rpy_WB"]
+     .__setitem__(0, 1e308)),
 ]
 
 

@@ -537,6 +537,14 @@ def test_model_round_trip(tmp_path, demos, model):
     (lambda d: d["configs"]["crawl"].update(stride="long"), "configs.crawl.stride"),
     (lambda d: d["configs"]["candidates"].update(grid_x=11.5), "configs.candidates.grid_x"),
     (lambda d: d["configs"]["reward"].update(bonus=1.0), "configs.reward.bonus"),
+    # Finite but outside the configs' own ranges (errors.check_ranges).
+    (lambda d: d["configs"]["reward"].update(edge_clearance=-1e308),
+     "configs.reward.edge_clearance"),
+    (lambda d: d["configs"]["reward"].update(fall=-10.0), "configs.reward.fall"),
+    (lambda d: d["configs"]["templates"].update(samples=0), "configs.templates.samples"),
+    (lambda d: d["configs"]["features"].update(large_size=1e9), "configs.features.large_size"),
+    (lambda d: d["configs"]["perception"].update(noise_std=-0.1),
+     "configs.perception.noise_std"),
 ])
 def test_malformed_model_files_name_the_field(tmp_path, model, edit, field):
     doc = M.model_to_dict(model)

@@ -35,7 +35,13 @@ import numpy as np
 from footdrake.errors import InputError
 from footdrake.experts.dataset import DEMOS_FORMAT, Demonstration, DemoSet
 from footdrake.gait.crawl import CrawlConfig
-from footdrake.io import atomic_write_json, check_format, describe_json_value, load_json
+from footdrake.io import (
+    atomic_write_json,
+    check_format,
+    config_from_json,
+    describe_json_value,
+    load_json,
+)
 from footdrake.planning.candidates import CandidateConfig
 from footdrake.planning.state import RobotState
 from footdrake.terrain.heightmap import PerceptionConfig
@@ -153,34 +159,6 @@ def _array(src: str, field: str, v: Any, shape: tuple[int | None, ...]) -> np.nd
     return np.array(v, dtype=float)
 
 
-def _config(src: str, field: str, obj: Any, cls):
-    """A config dataclass from a dict: unknown keys are errors, missing keys take defaults,
-    values must match the field's type (int, float or bool) and numbers must be finite."""
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    _check_keys(src, field, obj, (), tuple(fields))
-    defaults = cls()
-    kwargs = {}
-    for key, v in obj.items():
-        where = f"{field}.{key}"
-        kind = type(getattr(defaults, key))
-        if kind is bool:
-            if not isinstance(v, bool):
-                raise InputError(src, where, f"expected true or false, got {_describe(v)}")
-        elif kind is int:
-            v = _int(src, where, v)
-        else:
-            if not _is_number(v):
-                raise InputError(src, where, f"expected a number, got {_describe(v)}")
-            if not math.isfinite(float(v)):
-                raise InputError(src, where, f"must be finite, got {v!r}")
-            v = float(v)
-        kwargs[key] = v
-    try:
-        return cls(**kwargs)
-    except (TypeError, ValueError) as e:  # a config's own validation, if it has any
-        raise InputError(src, field, str(e)) from None
-
-
 def _state(src: str, field: str, obj: Any) -> RobotState:
     _check_keys(src, field, obj, _STATE_KEYS)
     p_WF = _array(src, f"{field}.p_WF", obj["p_WF"], (4, 3))
@@ -208,6 +186,27 @@ def _terrains(src: str, obj: Any) -> dict[str, Terrain]:
     return out
 
 
+ON_TERRAIN_MARGIN = 1.0
+"""How far [m] a demonstration's positions may lie outside its terrain's bounding box (of
+start, goal and boxes), in xy and above the highest box top or below the ground."""
+
+
+def _on_terrain(src: str, field: str, p: np.ndarray, terrain: Terrain) -> None:
+    """InputError unless the positions ``p`` (..., 2) or (..., 3) lie on or near
+    ``terrain`` (ON_TERRAIN_MARGIN): a demonstration from far off its map is corrupt."""
+    lo, hi = terrain.bounds_xy(ON_TERRAIN_MARGIN)
+    flat = np.asarray(p, float).reshape(-1, p.shape[-1])
+    out = ((flat[:, :2] < lo) | (flat[:, :2] > hi)).any(1)
+    if flat.shape[1] == 3:
+        top = max([b.top for b in terrain.boxes], default=0.0)
+        out |= (flat[:, 2] < -ON_TERRAIN_MARGIN) | (flat[:, 2] > top + ON_TERRAIN_MARGIN)
+    if out.any():
+        k = int(out.argmax())
+        where = field if p.ndim == 1 else f"{field}[{k}]"
+        raise InputError(src, where, f"{flat[k].tolist()} lies more than {ON_TERRAIN_MARGIN:g} m "
+                         f"off terrain {terrain.name!r}")
+
+
 def _demonstration(src: str, i: int, obj: Any, terrains: dict[str, Terrain],
                    n_candidates: int) -> Demonstration:
     field = f"demonstrations[{i}]"
@@ -222,6 +221,16 @@ def _demonstration(src: str, i: int, obj: Any, terrains: dict[str, Terrain],
     goal = _array(src, f"{field}.goal", obj["goal"], (2,))
     state = _state(src, f"{field}.state", obj["state"])
     cands = _array(src, f"{field}.candidates", obj["candidates"], (None, 3))
+    terrain = terrains[name]
+    _on_terrain(src, f"{field}.goal", goal, terrain)
+    for part in ("p_WF", "p_WB"):
+        _on_terrain(src, f"{field}.state.{part}", getattr(state, part), terrain)
+    _on_terrain(src, f"{field}.candidates", cands, terrain)
+    bad = np.abs(state.rpy_WB) > 2 * math.pi
+    if bad.any():
+        k = int(bad.argmax())
+        raise InputError(src, f"{field}.state.rpy_WB[{k}]",
+                         f"must be within +-2 pi, got {state.rpy_WB[k]!r}")
     if len(cands) != n_candidates:
         raise InputError(src, f"{field}.candidates",
                          f"expected {n_candidates} candidates (candidates.grid_x * grid_y), "
@@ -261,13 +270,9 @@ def demos_from_dict(doc: Any, source: str) -> DemoSet:
     src = str(source)
     check_format(src, doc, DEMOS_FORMAT)
     _check_keys(src, "", doc, _TOP_KEYS)
-    crawl = _config(src, "crawl", doc["crawl"], CrawlConfig)
-    cand = _config(src, "candidates", doc["candidates"], CandidateConfig)
-    for name in ("grid_x", "grid_y"):
-        if getattr(cand, name) < 1:
-            raise InputError(src, f"candidates.{name}",
-                             f"must be >= 1, got {getattr(cand, name)}")
-    perception = _config(src, "perception", doc["perception"], PerceptionConfig)
+    crawl = config_from_json(CrawlConfig, doc["crawl"], src, "crawl")
+    cand = config_from_json(CandidateConfig, doc["candidates"], src, "candidates")
+    perception = config_from_json(PerceptionConfig, doc["perception"], src, "perception")
     terrains = _terrains(src, doc["terrains"])
     raw = doc["demonstrations"]
     if not isinstance(raw, list):

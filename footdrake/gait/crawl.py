@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.errors import check_ranges
 from footdrake.fastmath import clip_inplace, reduce_last, select
 from footdrake.robot.model import LEGS, p_BH
 
@@ -40,6 +41,14 @@ class CrawlConfig:
     """How far inside the support triangle the body centre stays during a swing [m]."""
     max_body_tilt: float = 0.35
     """Bound on the body pitch and roll that follow the terrain under the feet [rad]."""
+
+    def __post_init__(self):
+        # Lengths for a 13 cm leg; the recovery loop sets stability_margin to 0.
+        check_ranges(self, {"stride": (0, 0.5, "open"), "body_height": (0, 0.5, "open"),
+                            "stance_width": (0, 0.5, "open"),
+                            "shift_duration": (0, 10, "open"), "swing_duration": (0, 10, "open"),
+                            "step_clearance": (0, 0.2), "stability_margin": (0, 0.2),
+                            "max_body_tilt": (0, 1.5)})
 
     @property
     def step_duration(self) -> float:

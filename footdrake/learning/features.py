@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.errors import check_ranges
 from footdrake.fastmath import reduce_last
 from footdrake.planning.state import StateBatch
 from footdrake.robot.kinematics import rpy_to_matrix
@@ -100,6 +101,10 @@ class FeatureConfig:
     """Height jump between neighbouring cells that counts as a step edge [m].  About 1 cm;
     slightly above it so that perception noise (2 mm std per cell, so 2.8 mm std per
     difference) almost never fakes an edge (p < 1e-4 per cell pair)."""
+
+    def __post_init__(self):
+        check_ranges(self, {"medium_size": (0, 1, "open"), "large_size": (0, 1, "open"),
+                            "samples": (1, 50), "edge_threshold": (0, 1, "open")})
 
 
 # ----------------------------------------------------------------------------- sampling

@@ -45,10 +45,10 @@ from pathlib import Path
 
 import numpy as np
 
-from footdrake.errors import InputError
+from footdrake.errors import ConfigRangeError, InputError, check_config, check_ranges
 from footdrake.experts.dataset import Demonstration, DemoSet
 from footdrake.gait.crawl import CrawlConfig, nominal_foothold_xy
-from footdrake.io import atomic_write_json, check_format, load_json
+from footdrake.io import atomic_write_json, check_format, config_from_json, load_json
 from footdrake.learning.features import (
     FOOTHOLD_FEATURE_NAMES,
     LINEAR_FEATURE_NAMES,
@@ -253,11 +253,9 @@ def model_from_dict(doc: dict, source: str = "model") -> "Model":
         raise InputError(source, "gamma", f"must be in [0, 1), got {gamma}")
     configs = _obj(doc["configs"], source, "configs")
     _keys(configs, source, "configs.", set(), set(_CONFIGS))
-    kw = {attr: _dataclass_from(cls, configs.get(name, {}), source, f"configs.{name}")
+    kw = {attr: config_from_json(cls, configs.get(name, {}), source, f"configs.{name}")
           for name, (attr, cls) in _CONFIGS.items()}
     tcfg: TemplateConfig = kw["template_config"]
-    if tcfg.samples < 1 or tcfg.sigma <= 0 or tcfg.medium_size <= 0 or tcfg.large_size <= 0:
-        raise InputError(source, "configs.templates", "sizes, samples and sigma must be > 0")
 
     tdoc = _obj(doc["templates"], source, "templates")
     _keys(tdoc, source, "templates.", set(SCALES), set())
@@ -363,35 +361,6 @@ def _array(v, source, fld, ndim: int, length: int | None = None,
     return a
 
 
-def _dataclass_from(cls, d, source: str, fld: str):
-    """A config dataclass from a JSON object: unknown keys and wrong types are errors;
-    missing keys take the dataclass default."""
-    d = _obj(d, source, fld)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    kw = {}
-    for k, v in d.items():
-        if k not in fields:
-            raise InputError(source, f"{fld}.{k}", "unknown key")
-        t = fields[k].type
-        t = t if isinstance(t, str) else getattr(t, "__name__", str(t))
-        if t == "int":
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise InputError(source, f"{fld}.{k}", f"expected an integer, got {v!r}")
-        elif t == "float":
-            v = _number(v, source, f"{fld}.{k}")
-        elif t == "bool":
-            if not isinstance(v, bool):
-                raise InputError(source, f"{fld}.{k}", f"expected true or false, got {v!r}")
-        elif t == "str":
-            if not isinstance(v, str):
-                raise InputError(source, f"{fld}.{k}", f"expected a string, got {v!r}")
-        kw[k] = v
-    try:
-        return cls(**kw)
-    except (TypeError, ValueError) as e:
-        raise InputError(source, fld, str(e)) from None
-
-
 def _jsonable(obj):
     """Plain JSON types (numpy scalars/arrays converted, non-finite floats -> None)."""
     if isinstance(obj, dict):
@@ -429,6 +398,12 @@ class TrainConfig:
     """Seed of the sub-optimal instances' selection (value_function.select_suboptimal)."""
     solver: str = "clarabel"
     """QP solver of eq. 7: "clarabel" or "osqp"."""
+
+    def __post_init__(self):
+        check_ranges(self, {"ranking_C": (0, None, "open"), "alpha": (0, None),
+                            "beta": (0, None), "n_suboptimal": (1, None), "seed": (0, None)})
+        if not 0 <= self.gamma < 1:
+            raise ConfigRangeError("gamma", f"must be in [0, 1), got {self.gamma!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -488,6 +463,7 @@ def train(demoset: DemoSet, config: TrainConfig | None = None,
     solvers' times and the wall time of each stage.
     """
     cfg = config or TrainConfig()
+    check_config(cfg)  # a TrainConfig read by yaml_load_typed skipped its checks
     if len(demoset) == 0:
         raise InputError(source, "demonstrations", "no demonstrations")
     t_start = time.perf_counter()

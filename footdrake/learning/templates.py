@@ -27,6 +27,7 @@ from functools import cached_property
 
 import numpy as np
 
+from footdrake.errors import check_ranges
 from footdrake.terrain.heightmap import HeightMap
 
 SCALES: tuple[str, ...] = ("medium", "large")
@@ -44,6 +45,10 @@ class TemplateConfig:
     """Samples per side at each scale: a template has samples * samples heights."""
     sigma: float = 0.01
     """Similarity width [m]: the RMS height difference at which k(P, T) = exp(-1)."""
+
+    def __post_init__(self):
+        check_ranges(self, {"medium_size": (0, 1, "open"), "large_size": (0, 1, "open"),
+                            "samples": (1, 50), "sigma": (0, 1, "open")})
 
     @property
     def sizes(self) -> dict[str, float]:

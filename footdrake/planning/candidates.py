@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.errors import check_ranges
 from footdrake.fastmath import reduce_last, select
 from footdrake.gait.crawl import CrawlConfig, body_height_and_tilt, nominal_foothold_xy
 from footdrake.planning.state import RobotState, StateBatch
@@ -36,6 +37,10 @@ class CandidateConfig:
     """Distance between neighbouring candidates along the heading [m]."""
     spacing_y: float = 0.006
     """Distance between neighbouring candidates across the heading [m]."""
+
+    def __post_init__(self):
+        check_ranges(self, {"grid_x": (1, 99), "grid_y": (1, 99),
+                            "spacing_x": (0, 0.1, "open"), "spacing_y": (0, 0.1, "open")})
 
     @property
     def count(self) -> int:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.errors import check_ranges
 from footdrake.fastmath import clip_inplace, reduce_last
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.learning.features import (
@@ -68,6 +69,15 @@ class RewardWeights:
     """Terrain under the swing path counts as an obstacle when it is this much higher than
     the lower end of the path [m]: above the perception noise (2 mm std per cell, so the
     highest of ~50 cells under a path is ~5 mm up on flat ground)."""
+
+    def __post_init__(self):
+        # Weights are never negative (a negative penalty would reward the hazard); the
+        # radii and thresholds are map look-ups within a leg's reach.
+        check_ranges(self, {
+            "progress": (0, None), "swing_collision": (0, None), "edge_collision": (0, None),
+            "fall": (0, None), "unreachable": (0, None), "fall_margin": (0, 0.5, "open"),
+            "edge_clearance": (0, 0.5, "open"), "edge_threshold": (0, 1, "open"),
+            "swing_half_width": (0, 0.5), "swing_obstacle_tolerance": (0, 0.5)})
 
 
 def prepare_reward_layers(height_map: HeightMap, weights: RewardWeights | None = None) -> None:

@@ -15,6 +15,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from threadpoolctl import threadpool_limits
 
+from footdrake.errors import check_config
 from footdrake.monitor.events import CHANNELS
 from footdrake.planning.registry import make_policy, policy_label
 from footdrake.sim.config import SimConfig
@@ -126,6 +127,7 @@ def one_blas_thread():
 def _simulate_walk(config: WalkConfig) -> WalkOutcome:
     terrain = resolve_terrain(config.terrain)
     sim = config.sim
+    check_config(sim)  # a SimConfig read by yaml_load_typed skipped its sections' checks
     policy = make_policy(config.policy, terrain=terrain, model_path=config.model, sim=sim)
     height_map = sim.perception.perceive(terrain, config.seed)
     xy, yaw = start_pose_from_seed(terrain, config.seed, sim)

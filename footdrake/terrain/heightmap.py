@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footdrake.errors import check_ranges
 from footdrake.terrain.terrain import Terrain
 
 _OFFSETS: dict[tuple[float, int], np.ndarray] = {}
@@ -206,7 +207,14 @@ class PerceptionConfig:
     """How the robot perceives terrain: grid resolution and Gaussian height noise."""
 
     resolution: float = 0.01
+    """Side of a cell [m]."""
     noise_std: float = 0.002
+    """Standard deviation of the Gaussian noise on each cell's height [m]."""
+
+    def __post_init__(self):
+        # Finer than 5 mm, a terrain of terrain.io.MAX_AREA would need a grid of over
+        # 10 million cells per map layer.
+        check_ranges(self, {"resolution": (0.005, 0.1), "noise_std": (0, 0.1)})
 
     def perceive(self, terrain: Terrain, seed: int | None) -> "HeightMap":
         """The perceived height map of ``terrain`` for a run's ``seed``."""

@@ -29,6 +29,8 @@ EXTRAS_HEIGHTMAP = "heightmap"
 """Key of ``Terrain.extras`` holding the original ``"heightmap"`` object of a file."""
 MAX_SPAN = 50.0
 """Largest extent [m] of a terrain (start, goal and boxes) along x or along y."""
+MAX_HEIGHT = 10.0
+"""Highest box top [m] (the robot stands 20 cm tall; a taller box is a wall either way)."""
 MAX_AREA = 250.0
 """Largest area [m^2] of a terrain's xy bounding box.  Each run perceives it as a grid of
 1 cm cells (HeightMap); 250 m^2 is 2.5 million cells, some 20 MB per map layer, where a
@@ -122,7 +124,8 @@ def _parse_heightmap(source: str, hm: Any) -> tuple[Box, ...]:
             raise InputError(source, field,
                              f"rows must have equal length: {len(row)} != {width} (row 0)")
         for ix, v in enumerate(row):
-            _number(source, f"{field}[{ix}]", v, nonnegative=True)
+            if _number(source, f"{field}[{ix}]", v, nonnegative=True) > MAX_HEIGHT:
+                raise InputError(source, f"{field}[{ix}]", f"at most {MAX_HEIGHT:g} m, got {v!r}")
     return heightmap_to_boxes(origin, r, np.array(rows, float))
 
 
@@ -165,8 +168,13 @@ def terrain_from_dict(d: Any, source: str) -> Terrain:
         for key in _BOX_KEYS:
             if key not in b:
                 raise InputError(source, f"{prefix}.{key}", "missing required field")
-        boxes.append(Box(center=_vector(source, f"{prefix}.center", b["center"], 3),
-                         size=_vector(source, f"{prefix}.size", b["size"], 3, positive=True)))
+        box = Box(center=_vector(source, f"{prefix}.center", b["center"], 3),
+                  size=_vector(source, f"{prefix}.size", b["size"], 3, positive=True))
+        if box.top > MAX_HEIGHT:
+            part = "size" if box.size[2] > MAX_HEIGHT else "center"
+            raise InputError(source, f"{prefix}.{part}",
+                             f"the box's top is {box.top:.4g} m high; at most {MAX_HEIGHT:g} m")
+        boxes.append(box)
     extras = {}
     fields = [f"boxes[{i}]" for i in range(len(boxes))]
     if "heightmap" in d:
