@@ -359,6 +359,26 @@ def test_evaluate_rejects_record_with_wrong_keys(tmp_path, monkeypatch, fake_sim
     assert not (tmp_path / "out" / "runs").exists(), "no record saved for a bad result"
 
 
+@pytest.mark.parametrize("key, value", [
+    ("falls", -1), ("falls", 1e308), ("collisions", 2.5), ("footholds", True),
+    ("success", 3), ("distance_m", None), ("sim_time_s", -3.0), ("terrain", "terrain2"),
+    ("realtime_factor", "fast"),
+])
+def test_evaluate_refuses_a_damaged_record_when_resuming(tmp_path, fake_sim, key, value):
+    out = tmp_path / "out"
+    _eval(out)
+    path = out / "runs" / "flat__nominal__seed1.json"
+    doc = json.loads(path.read_text())
+    doc["record"][key] = value
+    path.write_text(json.dumps(doc))
+    fake_sim.clear()
+    with pytest.raises(InputError) as e:
+        _eval(out)
+    assert e.value.source == str(path), e.value
+    assert e.value.field == f"record.{key}", f"named {e.value.field!r}: {e.value}"
+    assert fake_sim == [], "nothing may run before the damaged record is reported"
+
+
 def test_terrain_labels():
     assert ev.terrain_label("terrain3") == "terrain3"
     assert ev.terrain_label("some/dir/my stairs.json") == "my_stairs"

@@ -42,6 +42,7 @@ from footdrake.planning.registry import (
     policy_label,
     policy_source_sha256,
 )
+from footdrake.sim.record import record_problem
 
 RUN_FORMAT = "footdrake-run/1"
 SUMMARY_FORMAT = "footdrake-evaluate/1"
@@ -194,19 +195,24 @@ def _worker(index: int, kwargs: dict) -> tuple[int, dict]:
     return index, run_one(**kwargs)
 
 
-def _record_problem(record, spec: RunSpec) -> str | None:
-    """What is wrong with a run record for ``spec``, or None."""
+def _record_problem(record, spec: RunSpec) -> tuple[str, str] | None:
+    """(field, what is wrong) with a run record for ``spec``, or None."""
     if not isinstance(record, dict):
-        return f"expected a JSON object, got {type(record).__name__}"
+        return "record", f"expected a JSON object, got {type(record).__name__}"
     keys = set(record)
     if keys != set(RECORD_KEYS):
         missing = sorted(set(RECORD_KEYS) - keys)
         extra = sorted(keys - set(RECORD_KEYS))
-        return (f"keys differ from DESIGN.md's walk --json (missing {missing}, "
-                f"unexpected {extra})")
+        return "record", (f"keys differ from DESIGN.md's walk --json (missing {missing}, "
+                          f"unexpected {extra})")
+    problem = record_problem(record)
+    if problem is not None:
+        return f"record.{problem[0]}", problem[1]
+    if not is_terrain_file(spec.terrain) and record["terrain"] != spec.terrain:
+        return "record.terrain", f"is {record['terrain']!r}, expected {spec.terrain!r}"
     if record["policy"] != spec.policy or record["seed"] != spec.seed:
-        return (f"is policy {record['policy']!r} seed {record['seed']!r}, expected "
-                f"{spec.policy!r} seed {spec.seed}")
+        return "record", (f"is policy {record['policy']!r} seed {record['seed']!r}, expected "
+                          f"{spec.policy!r} seed {spec.seed}")
     return None
 
 
@@ -236,7 +242,7 @@ def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> d
     record = doc.get("record")
     problem = _record_problem(record, spec)
     if problem is not None:
-        raise InputError(src, "record", problem)
+        raise InputError(src, *problem)
     return {k: record[k] for k in RECORD_KEYS}
 
 
@@ -372,14 +378,16 @@ def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim
             delayed(_worker)(i, kwargs(specs[i])) for i in todo)
         for i, record in results:
             spec = specs[i]
+            # Checked as it will be saved (numpy scalars made plain).
+            if isinstance(record, dict) and set(record) == set(RECORD_KEYS):
+                record = {k: _plain(record[k]) for k in RECORD_KEYS}
             problem = _record_problem(record, spec)
             if problem is not None:  # the simulator broke its contract: internal failure
-                raise RuntimeError(f"run_walk for {spec.name}: {problem}")
-            rec = {k: _plain(record[k]) for k in RECORD_KEYS}
+                raise RuntimeError(f"run_walk for {spec.name}: {problem[0]}: {problem[1]}")
             # Saved at once: an interruption loses only the runs still in flight.
             atomic_write_json(runs_dir / f"{spec.name}.json",
-                              {"format": RUN_FORMAT, "config": run_config(spec), "record": rec})
-            records[i] = rec
+                              {"format": RUN_FORMAT, "config": run_config(spec), "record": record})
+            records[i] = record
             bar.set_postfix_str(spec.name, refresh=False)
             bar.update(1)
     finally:
