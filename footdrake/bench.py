@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.io import atomic_write_json
+from footdrake.io import atomic_write_json, check_output_file, reported_as
 from footdrake.planning.candidates import CandidateConfig
 
 
@@ -324,14 +324,13 @@ def format_table(result: dict) -> str:
 
 def run_bench_command(args) -> int:
     """Runs ``footdrake bench [--json FILE] [--quick]``."""
-    from footdrake.sim.commands import check_output_path
-
-    check_output_path("--json", args.json)
+    check_output_file("--json", args.json)
     cfg = BenchConfig.quick() if args.quick else BenchConfig()
     result = run_bench(cfg)
     print(format_table(result))
     if args.json:
-        atomic_write_json(args.json, result)
+        with reported_as("--json", args.json):
+            atomic_write_json(args.json, result)
     else:
         print(json.dumps({k: v for k, v in result.items() if k != "details"}, indent=2))
     return 0

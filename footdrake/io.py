@@ -3,6 +3,7 @@ config dataclasses read from JSON objects."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -45,6 +46,58 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
     """Writes JSON atomically, indented, with a trailing newline."""
     atomic_write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+def check_output_file(option: str, path: str | os.PathLike | None) -> None:
+    """InputError unless ``path`` (an output file given by ``option``) can be written: it
+    must not be a folder, and its folder must exist and be writable.  Commands check their
+    outputs before they start work, not after."""
+    if path is None:
+        return
+    path = Path(path)
+    parent = path.resolve().parent
+    if path.is_dir():
+        raise InputError(option, str(path), "is a directory; give a file name")
+    if not parent.is_dir():
+        raise InputError(option, str(path), f"folder {parent} does not exist")
+    _probe(option, path, parent)
+
+
+def check_output_dir(option: str, path: str | os.PathLike | None) -> None:
+    """InputError unless ``path`` (an output folder given by ``option``, made if missing)
+    can hold files: it is a writable folder, or the nearest existing folder above it is."""
+    if path is None:
+        return
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(option, str(path), "exists and is not a folder")
+    existing = path.resolve()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise InputError(option, str(path), f"{existing} is not a folder")
+    _probe(option, path, existing)
+
+
+def _probe(option: str, path: Path, folder: Path) -> None:
+    """InputError unless a file can be made in ``folder``: tried with a temporary file,
+    removed at once (permission bits do not tell for root, or on a read-only mount)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as e:
+        raise InputError(option, str(path),
+                         f"folder {folder} is not writable: {e.strerror or e}") from None
+
+
+@contextlib.contextmanager
+def reported_as(option: str, path: str | os.PathLike):
+    """An output that cannot be written after all (a full disk, a race) is reported as bad
+    input naming ``option`` and ``path`` (one line, exit 2), not as a crash."""
+    try:
+        yield
+    except OSError as e:
+        raise InputError(option, str(path), f"cannot write: {e.strerror or e}") from None
 
 
 def file_sha256(path: str | os.PathLike) -> str:

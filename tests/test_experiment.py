@@ -356,7 +356,7 @@ def test_evaluate_rejects_record_with_wrong_keys(tmp_path, monkeypatch, fake_sim
     monkeypatch.setattr(walk, "run_walk", lambda c: {**good(c), "extra": 1})
     with pytest.raises(RuntimeError, match="extra"):
         _eval(tmp_path / "out")
-    assert not (tmp_path / "out" / "runs").exists(), "no record saved for a bad result"
+    assert list((tmp_path / "out" / "runs").iterdir()) == [], "no record saved for a bad result"
 
 
 @pytest.mark.parametrize("key, value", [

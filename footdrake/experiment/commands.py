@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 
 from footdrake.experiment.evaluate import OUTPUT_FILES, TEST_TERRAINS, evaluate
+from footdrake.io import check_output_dir, reported_as
 
 # The paper's protocol (section IV.B-C, DESIGN.md section 4).
 REPRODUCE_DEMONSTRATIONS = 29
@@ -63,7 +64,9 @@ def run_reproduce_command(args) -> int:
     from footdrake.terrain.builtin import resolve_terrain, training_terrain_names
 
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_dir("--out", out)
+    with reported_as("--out", out):
+        out.mkdir(parents=True, exist_ok=True)
     demos_path, model_path = out / "demos.json", out / "model.json"
     progress = not args.no_progress
     t_start = time.perf_counter()

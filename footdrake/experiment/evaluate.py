@@ -33,8 +33,10 @@ from footdrake.io import (
     atomic_write_json,
     atomic_write_text,
     check_format,
+    check_output_dir,
     file_sha256,
     load_json,
+    reported_as,
 )
 from footdrake.planning.registry import (
     LEARNED_POLICIES,
@@ -290,6 +292,8 @@ def evaluate(
         max_sim_time = float(max_sim_time)
         if not (max_sim_time > 0 and max_sim_time != float("inf")):
             raise InputError("--max-sim-time", str(max_sim_time), "must be positive and finite")
+    check_output_dir("--out", out_dir)
+    check_output_dir("--html-dir", html_dir)
     specs = plan_runs(terrains, policies, runs, seed)
     terrain_hashes = _validate_terrains(terrains)
     model_path, model_sha = resolve_model(model)
@@ -331,6 +335,14 @@ def evaluate(
                 continue
         todo.append(i)
 
+    # The folders are made before the first run, so that one that cannot be made (a
+    # read-only place) is reported at once, in one line.
+    with reported_as("--out", out):
+        out.mkdir(parents=True, exist_ok=True)
+        runs_dir.mkdir(exist_ok=True)
+    if html_path is not None:
+        with reported_as("--html-dir", html_path):
+            html_path.mkdir(parents=True, exist_ok=True)
     if todo:
         _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time,
                      runs_dir, jobs, progress)
@@ -352,7 +364,8 @@ def evaluate(
         },
         "rows": summarize(ordered),
     }
-    write_outputs(ordered, summary, out)
+    with reported_as("--out", out):
+        write_outputs(ordered, summary, out)
     return summary
 
 

@@ -10,7 +10,6 @@ written atomically; a failed command leaves no file behind.
 
 from __future__ import annotations
 
-import os
 import sys
 
 from footdrake.errors import InputError
@@ -21,6 +20,7 @@ from footdrake.experts.collect import (
     demos_per_terrain,
 )
 from footdrake.experts.io import save_demos
+from footdrake.io import check_output_file, reported_as
 
 
 def _terrains(names: list[str] | None):
@@ -35,8 +35,7 @@ def run_demonstrate_command(args) -> int:
     terrains = _terrains(getattr(args, "terrains", None))
     # Refuse bad input before any work (and before a Meshcat server starts).
     check_demonstration_terrains(terrains)
-    if os.path.isdir(args.out):
-        raise InputError("--out", str(args.out), "is a directory; give a file name")
+    check_output_file("--out", args.out)
     count = int(getattr(args, "count", None) or DEFAULT_COUNT)
     seed = int(getattr(args, "seed", 0) or 0)
     if args.expert == "oracle":
@@ -65,7 +64,8 @@ def run_demonstrate_command(args) -> int:
         if len(demos) == 0:
             raise InputError("--expert", "interactive", "no demonstrations collected; nothing "
                              "written")
-    save_demos(demos, args.out)
+    with reported_as("--out", args.out):
+        save_demos(demos, args.out)
     per = demos_per_terrain(demos)
     width = max(len(n) for n in per)
     print(f"{len(demos)} {args.expert} demonstrations on {len(per)} terrains -> {args.out}")

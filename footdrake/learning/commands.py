@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
+from footdrake.io import check_output_file, reported_as
 from footdrake.learning import model as learning_model
 
 
@@ -14,11 +15,13 @@ def run_train_command(args) -> int:
     solve times, and the total training time.  Returns the exit status (0)."""
     from footdrake.experts.io import load_demos
 
+    check_output_file("--out", args.out)
     t0 = time.perf_counter()
     demos = load_demos(args.demos)
     t_load = time.perf_counter() - t0
     model = learning_model.train(demos, learning_model.TrainConfig(), source=str(args.demos))
-    learning_model.save_model(model, args.out)
+    with reported_as("--out", args.out):
+        learning_model.save_model(model, args.out)
     total = time.perf_counter() - t0
     for line in summary_lines(model, t_load, total):
         print(line)

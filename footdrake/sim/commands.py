@@ -6,27 +6,16 @@ import json
 from pathlib import Path
 
 from footdrake.errors import InputError
-from footdrake.io import atomic_write_json
+from footdrake.io import atomic_write_json, check_output_file, reported_as
 from footdrake.planning.registry import check_policy
 from footdrake.sim.walk import WalkConfig, run_walk
-
-
-def check_output_path(option: str, path: str | None) -> None:
-    """An output file must go into an existing folder and must not be a folder."""
-    if path is None:
-        return
-    parent = Path(path).resolve().parent
-    if not parent.is_dir():
-        raise InputError(option, path, f"folder {parent} does not exist")
-    if Path(path).is_dir():
-        raise InputError(option, path, "is a directory")
 
 
 def run_walk_command(args) -> int:
     """Runs ``footdrake walk`` (DESIGN.md section 3)."""
     check_policy(args.policy, "--policy")
-    check_output_path("--json", args.json)
-    check_output_path("--html", args.html)
+    check_output_file("--json", args.json)
+    check_output_file("--html", args.html)
     if args.model is not None and not Path(args.model).is_file():
         raise InputError("--model", args.model, "no such file")
     record = run_walk(WalkConfig(terrain=args.terrain, policy=args.policy, model=args.model,
@@ -34,5 +23,6 @@ def run_walk_command(args) -> int:
                                  html=args.html, progress=not args.no_progress))
     print(json.dumps(record, indent=2))
     if args.json:
-        atomic_write_json(args.json, record)
+        with reported_as("--json", args.json):
+            atomic_write_json(args.json, record)
     return 0

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import contextlib
-import os
 import sys
 
 import numpy as np
 
-from footdrake.errors import InputError
-from footdrake.io import atomic_write_text
+from footdrake.io import atomic_write_text, check_output_file, reported_as
 from footdrake.terrain.builtin import (
     builtin_kind,
     builtin_names,
@@ -26,17 +23,17 @@ def run_terrain_command(args) -> int:
     if args.terrain_command == "list":
         return _list(sys.stdout)
     if args.terrain_command == "export":
-        _check_output_path("--out", args.out)
+        check_output_file("--out", args.out)
         terrain = resolve_terrain(args.name, option="terrain export")
-        with _reported_as("--out", args.out):
+        with reported_as("--out", args.out):
             save_terrain(terrain, args.out)
         print(f"wrote {args.out} ({terrain.name}, {len(terrain.boxes)} boxes)")
         return 0
     if args.terrain_command == "show":
-        _check_output_path("--html", args.html)
+        check_output_file("--html", args.html)
         terrain = resolve_terrain(args.name, option="terrain show")
         html = render_html(terrain)
-        with _reported_as("--html", args.html):
+        with reported_as("--html", args.html):
             atomic_write_text(args.html, html)
         print(f"wrote {args.html} ({len(html.encode('utf-8')) / 1e6:.1f} MB)")
         return 0
@@ -52,20 +49,6 @@ def _list(out) -> int:
                   f"max height {s['max_height_m'] * 100:4.1f} cm  "
                   f"max step {s['max_step_m'] * 100:4.1f} cm  {s['boxes']:3d} boxes\n")
     return 0
-
-
-def _check_output_path(option: str, path: str) -> None:
-    if os.path.isdir(path):
-        raise InputError(option, path, "is a directory")
-
-
-@contextlib.contextmanager
-def _reported_as(option: str, path: str):
-    """An output file that cannot be written is bad input (one line, exit 2), not a crash."""
-    try:
-        yield
-    except OSError as e:
-        raise InputError(option, path, f"cannot write: {e.strerror or e}") from None
 
 
 def render_html(terrain: Terrain) -> str:
