@@ -41,12 +41,14 @@ def check_ranges(config, ranges: dict[str, tuple]) -> None:
         v = getattr(config, name)
         below = lo is not None and (v <= lo if open_lo else v < lo)
         if below or (hi is not None and v > hi) or v != v:  # v != v: NaN
-            left = "(" if open_lo else "["
-            raise ConfigRangeError(name, f"must be in {left}{_g(lo)}, {_g(hi)}], got {v!r}")
+            left = "(" if open_lo or lo is None else "["
+            right = ")" if hi is None else "]"
+            raise ConfigRangeError(name, f"must be in {left}{_g(lo, '-inf')}, {_g(hi, 'inf')}"
+                                         f"{right}, got {v!r}")
 
 
-def _g(v) -> str:
-    return "inf" if v is None else f"{v:g}"
+def _g(v, unbounded: str) -> str:
+    return unbounded if v is None else f"{v:g}"
 
 
 def check_config(config, prefix: str = "") -> None:
