@@ -14,6 +14,10 @@ class InputError(Exception):
         self.field = str(field)
         self.message = str(message)
 
+    def __reduce__(self):
+        # Rebuilt from its three parts: an evaluation's worker process hands it back.
+        return type(self), (self.source, self.field, self.message)
+
 
 class ConfigRangeError(ValueError):
     """A configuration value outside its range; ``field`` names it within its config.
@@ -26,6 +30,9 @@ class ConfigRangeError(ValueError):
         super().__init__(f"{field}: {message}")
         self.field = str(field)
         self.message = str(message)
+
+    def __reduce__(self):
+        return type(self), (self.field, self.message)
 
 
 def check_ranges(config, ranges: dict[str, tuple]) -> None:

@@ -2,9 +2,11 @@
 registry to a walk in the simulator and an evaluation on the command line."""
 
 import json
+import pickle
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from footdrake.errors import InputError
@@ -54,6 +56,24 @@ COUNTING = textwrap.dedent('''
 
     def refusing(model_path=None):
         raise FileNotFoundError(f"no model at {model_path}")
+
+
+    class Returning:
+        """Returns the same thing for every decision (a plugin bug when it is no index)."""
+
+        def __init__(self, value):
+            self.value = value
+
+        def choose(self, state, candidates, height_map, goal_xy):
+            return self.value
+
+
+    def minus_one():
+        return Returning(-1)
+
+
+    def numpy_index():
+        return Returning(np.int64(0))
 ''')
 
 
@@ -132,6 +152,33 @@ def test_a_plugin_decides_every_step_of_a_walk(plugin_file):
     assert counting.prepared == 1, "the planner prepares its policy once for its map"
     assert counting.calls == len(out.decision_latencies_s) > 0, \
         "every decision of the walk must come from the plugin"
+
+
+def test_candidate_index_accepts_integers_in_range_only():
+    from footdrake.planning.policy import PolicyChoiceError, candidate_index
+
+    assert candidate_index(np.int64(3), 135) == 3 and candidate_index(134, 135) == 134
+    for bad in (-1, 135, 2.5, "7", True, None, np.float64(1.0)):
+        with pytest.raises(PolicyChoiceError, match="0-134"):
+            candidate_index(bad, 135)
+    e = pickle.loads(pickle.dumps(PolicyChoiceError(-1, 135)))
+    assert str(e) == "choose() returned -1; a candidate index is an integer in 0-134", \
+        "the error must survive the trip back from an evaluation's worker process"
+
+
+@pytest.mark.integration
+def test_a_plugin_returning_no_index_ends_the_walk_naming_it(plugin_file):
+    from footdrake.sim.walk import WalkConfig, simulate_walk
+
+    # -1 would silently take the last candidate; the walk must stop at the first decision.
+    with pytest.raises(InputError) as e:
+        simulate_walk(WalkConfig(terrain="flat", policy=f"{plugin_file}:minus_one",
+                                 max_sim_time=2.0))
+    assert (e.value.source, e.value.field) == (str(plugin_file), "minus_one: choose()"), e.value
+    assert "returned -1" in e.value.message, e.value
+    out = simulate_walk(WalkConfig(terrain="flat", policy=f"{plugin_file}:numpy_index",
+                                   max_sim_time=1.0))
+    assert out.record["footholds"] >= 0, "a numpy integer is an index like any other"
 
 
 @pytest.mark.integration

@@ -7,6 +7,7 @@ plug into the FootholdPlanner through this interface.
 
 from __future__ import annotations
 
+import operator
 from typing import Protocol
 
 import numpy as np
@@ -31,6 +32,41 @@ class FootholdPolicy(Protocol):
                goal_xy: np.ndarray) -> int:
         """Returns the index of the chosen candidate."""
         ...
+
+
+class PolicyChoiceError(ValueError):
+    """A policy's ``choose`` returned something that is not the index of a candidate;
+    ``what`` says what it returned and what was expected."""
+
+    def __init__(self, choice, n_candidates: int):
+        self.what = (f"returned {choice!r}; a candidate index is an integer in "
+                     f"0-{n_candidates - 1}")
+        super().__init__(f"choose() {self.what}")
+
+    def __reduce__(self):
+        return _choice_error, (self.what, str(self))
+
+
+def _choice_error(what: str, message: str) -> PolicyChoiceError:
+    # Unpickling (a worker process hands the error back) restores the message as it was.
+    e = PolicyChoiceError.__new__(PolicyChoiceError)
+    ValueError.__init__(e, message)
+    e.what = what
+    return e
+
+
+def candidate_index(choice, n_candidates: int) -> int:
+    """``choice`` (what a policy's ``choose`` returned) as a candidate index, or
+    PolicyChoiceError: it must be an integer (a Python or numpy one, not a bool, a float
+    or a string) in 0 ... n_candidates - 1.  Indexing with it unchecked would take -1 as
+    the last candidate and 2.5 as the third."""
+    try:
+        k = None if isinstance(choice, bool) else operator.index(choice)
+    except TypeError:
+        k = None
+    if k is None or not 0 <= k < n_candidates:
+        raise PolicyChoiceError(choice, n_candidates)
+    return k
 
 
 class NominalPolicy:

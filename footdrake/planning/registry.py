@@ -54,6 +54,13 @@ def _split(spec: str, option: str) -> tuple[str, str]:
     return where, attr
 
 
+def plugin_error(spec: str, error: Exception) -> InputError:
+    """The InputError for plugin ``spec``'s broken contract (a bad choose() result): it
+    names the plugin's file or module and its factory."""
+    where, attr = _split(spec, "--policy")
+    return InputError(where, f"{attr}: choose()", getattr(error, "what", str(error)))
+
+
 def plugin_source(spec: str, option: str = "--policy") -> Path | None:
     """The Python file a plugin's factory is loaded from (None if it has none)."""
     where, _ = _split(spec, option)

@@ -16,7 +16,7 @@ from footdrake.gait.crawl import CRAWL_ORDER, CrawlConfig, next_swing_leg
 from footdrake.gait.plan import StepPlan
 from footdrake.gait.swing import swing_apex
 from footdrake.planning.candidates import CandidateConfig, make_candidates
-from footdrake.planning.policy import FootholdPolicy
+from footdrake.planning.policy import FootholdPolicy, candidate_index
 from footdrake.planning.transition import initial_state
 from footdrake.terrain.heightmap import HeightMap
 
@@ -126,7 +126,8 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
         hold = standing_plan(feet, plan.p_WB_step, plan.rpy_step, plan.t_end, crawl.step_duration)
         return replace(ps, plan=replace(hold, index=plan.index + 1), footholds=footholds,
                        failed_actions=failed, stuck=True, chosen_unreachable=False)
-    k = int(policy.choose(state, candidates, problem.height_map, problem.goal_xy))
+    k = candidate_index(policy.choose(state, candidates, problem.height_map, problem.goal_xy),
+                        len(candidates))
     if latencies is not None:
         latencies.append(time.perf_counter() - t0)
     target = candidates.p_WF[k]

@@ -17,7 +17,8 @@ from threadpoolctl import threadpool_limits
 
 from footdrake.errors import check_config
 from footdrake.monitor.events import CHANNELS
-from footdrake.planning.registry import make_policy, policy_label
+from footdrake.planning.policy import PolicyChoiceError
+from footdrake.planning.registry import is_plugin, make_policy, plugin_error, policy_label
 from footdrake.sim.config import SimConfig
 from footdrake.sim.diagram import MakeWalkDiagram, WalkDiagram, set_walk_pose, standing_pose
 from footdrake.terrain.builtin import resolve_terrain
@@ -112,7 +113,13 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
     time), competing with a parallel evaluation's other worker.
     """
     with one_blas_thread():
-        return _simulate_walk(config)
+        try:
+            return _simulate_walk(config)
+        except PolicyChoiceError as e:
+            if not is_plugin(config.policy):
+                raise  # a built-in policy broke the contract: an internal failure
+            # A plugin's choose() returned no candidate index: one line naming the plugin.
+            raise plugin_error(config.policy, e) from None
 
 
 def one_blas_thread():
