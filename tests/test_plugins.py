@@ -161,7 +161,9 @@ def test_candidate_index_accepts_integers_in_range_only():
     for bad in (-1, 135, 2.5, "7", True, None, np.float64(1.0)):
         with pytest.raises(PolicyChoiceError, match="0-134"):
             candidate_index(bad, 135)
-    e = pickle.loads(pickle.dumps(PolicyChoiceError(-1, 135)))
+    with pytest.raises(PolicyChoiceError) as raised:
+        candidate_index(-1, 135)
+    e = pickle.loads(pickle.dumps(raised.value))
     assert str(e) == "choose() returned -1; a candidate index is an integer in 0-134", \
         "the error must survive the trip back from an evaluation's worker process"
 

@@ -38,21 +38,13 @@ class PolicyChoiceError(ValueError):
     """A policy's ``choose`` returned something that is not the index of a candidate;
     ``what`` says what it returned and what was expected."""
 
-    def __init__(self, choice, n_candidates: int):
-        self.what = (f"returned {choice!r}; a candidate index is an integer in "
-                     f"0-{n_candidates - 1}")
-        super().__init__(f"choose() {self.what}")
+    def __init__(self, what: str):
+        super().__init__(f"choose() {what}")
+        self.what = what
 
     def __reduce__(self):
-        return _choice_error, (self.what, str(self))
-
-
-def _choice_error(what: str, message: str) -> PolicyChoiceError:
-    # Unpickling (a worker process hands the error back) restores the message as it was.
-    e = PolicyChoiceError.__new__(PolicyChoiceError)
-    ValueError.__init__(e, message)
-    e.what = what
-    return e
+        # Rebuilt from ``what``: an evaluation's worker process hands the error back.
+        return type(self), (self.what,)
 
 
 def candidate_index(choice, n_candidates: int) -> int:
@@ -65,7 +57,8 @@ def candidate_index(choice, n_candidates: int) -> int:
     except TypeError:
         k = None
     if k is None or not 0 <= k < n_candidates:
-        raise PolicyChoiceError(choice, n_candidates)
+        raise PolicyChoiceError(f"returned {choice!r}; a candidate index is an integer in "
+                                f"0-{n_candidates - 1}")
     return k
 
 
