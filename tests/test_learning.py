@@ -545,6 +545,16 @@ def test_model_round_trip(tmp_path, demos, model):
     (lambda d: d["configs"]["features"].update(large_size=1e9), "configs.features.large_size"),
     (lambda d: d["configs"]["perception"].update(noise_std=-0.1),
      "configs.perception.noise_std"),
+    # Finite but absurd: scores would overflow to inf and NaN, and indices would not cast.
+    (lambda d: d["value_functions"]["proposed"]["theta"].__setitem__(0, 1e308),
+     "value_functions.proposed.theta"),
+    (lambda d: d["value_functions"]["lee2006"].update(intercept=-1e300),
+     "value_functions.lee2006.intercept"),
+    (lambda d: d["ranking"]["weights"].__setitem__(0, 1e12), "ranking.weights"),
+    (lambda d: d["templates"]["large"]["heights"][0].__setitem__(3, 50.0),
+     "templates.large.heights"),
+    (lambda d: d["templates"]["medium"]["sources"][0].__setitem__(1, 2.5),
+     "templates.medium.sources"),
 ])
 def test_malformed_model_files_name_the_field(tmp_path, model, edit, field):
     doc = M.model_to_dict(model)

@@ -189,11 +189,13 @@ MALFORMED = [
     (("goal",), [1000.0, 0.0], "goal"),
     (("boxes", 1, "size"), [1e9, 1e9, 0.05], "boxes[1].size"),
     (("boxes", 0, "center"), [0.5, -60.0, 0.01], "boxes[0].center"),
-    (("heightmap", "resolution"), 1e6, "heightmap"),
+    (("heightmap", "resolution"), 20.0, "heightmap"),  # a 20 m x 20 m cell: 400 m^2
     # Taller than MAX_HEIGHT: the size when it alone is too tall, else the centre.
     (("boxes", 1, "size"), [0.1, 0.1, 1e308], "boxes[1].size"),
     (("boxes", 1, "center"), [0.55, 0.1, 50.0], "boxes[1].center"),
     (("heightmap", "heights"), [[0.01, 11.0]], "heightmap.heights[0][1]"),
+    (("heightmap", "resolution"), 1e308, "heightmap.resolution"),
+    (("heightmap", "origin"), [1e300, 0.0], "heightmap.origin"),
 ]
 
 

@@ -71,6 +71,7 @@ from footdrake.planning.reward import RewardWeights, reward
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
 from footdrake.terrain.heightmap import HeightMap, PerceptionConfig
+from footdrake.terrain.io import MAX_HEIGHT
 
 MODEL_FORMAT = "footdrake-model/1"
 VARIANTS: tuple[str, ...] = ("proposed", "lee2006")
@@ -263,7 +264,8 @@ def model_from_dict(doc: dict, source: str = "model") -> "Model":
     for s in SCALES:
         sd = _obj(tdoc[s], source, f"templates.{s}")
         _keys(sd, source, f"templates.{s}.", {"heights", "sources"}, set())
-        h = _array(sd["heights"], source, f"templates.{s}.heights", ndim=2, allow_empty=True)
+        h = _bounded(_array(sd["heights"], source, f"templates.{s}.heights", ndim=2,
+                            allow_empty=True), source, f"templates.{s}.heights", MAX_HEIGHT)
         if len(h) and h.shape[1] != tcfg.dim:
             raise InputError(source, f"templates.{s}.heights",
                              f"each template needs {tcfg.dim} heights "
@@ -273,6 +275,9 @@ def model_from_dict(doc: dict, source: str = "model") -> "Model":
         if len(so) != len(h) or (len(so) and so.shape[1] != 2):
             raise InputError(source, f"templates.{s}.sources",
                              f"expected {len(h)} [demonstration, candidate] pairs")
+        if so.size and not ((so >= 0) & (so < MAX_MODEL_VALUE) & (so == np.round(so))).all():
+            raise InputError(source, f"templates.{s}.sources",
+                             "expected indices: whole numbers >= 0")
         srcs[s] = so.reshape(len(h), 2).astype(np.int64)
     library = TemplateLibrary(temps, srcs)
 
@@ -284,7 +289,8 @@ def model_from_dict(doc: dict, source: str = "model") -> "Model":
         raise InputError(source, "ranking.feature_names",
                          f"expected {len(expected)} names matching the kept templates "
                          f"({', '.join(expected[:3])}, ...), got {len(names)}")
-    weights = _array(rdoc["weights"], source, "ranking.weights", ndim=1, length=len(names))
+    weights = _bounded(_array(rdoc["weights"], source, "ranking.weights", ndim=1,
+                              length=len(names)), source, "ranking.weights")
 
     vdoc = _obj(doc["value_functions"], source, "value_functions")
     _keys(vdoc, source, "value_functions.", set(VARIANTS), set())
@@ -299,13 +305,14 @@ def model_from_dict(doc: dict, source: str = "model") -> "Model":
         if vn != exp:
             raise InputError(source, f + ".feature_names", f"expected {len(exp)} names "
                              f"({', '.join(exp[:3])}, ...), got {len(vn)}")
-        theta = _array(d["theta"], source, f + ".theta", ndim=1, length=len(vn))
-        mean = _array(d["mean"], source, f + ".mean", ndim=1, length=len(vn))
-        scale = _array(d["scale"], source, f + ".scale", ndim=1, length=len(vn))
-        if not (scale > 0).all():
-            raise InputError(source, f + ".scale", "every scale must be > 0")
-        intercept = _number(d.get("intercept", 0.0), source, f + ".intercept")
-        delta = _number(d.get("delta", 0.0), source, f + ".delta")
+        theta, mean, scale = (
+            _bounded(_array(d[k], source, f"{f}.{k}", ndim=1, length=len(vn)), source,
+                     f"{f}.{k}") for k in ("theta", "mean", "scale"))
+        if not (scale >= 1e-9).all():
+            raise InputError(source, f + ".scale", "every scale must be >= 1e-9")
+        intercept, delta = (
+            float(_bounded(np.array([_number(d.get(k, 0.0), source, f"{f}.{k}")]), source,
+                           f"{f}.{k}")[0]) for k in ("intercept", "delta"))
         values[v] = LinearValue(tuple(vn), theta, mean, scale, intercept, delta)
 
     info = doc.get("training", {})
@@ -313,6 +320,19 @@ def model_from_dict(doc: dict, source: str = "model") -> "Model":
         raise InputError(source, "training", "expected a JSON object")
     return Model(templates=library, ranking_names=tuple(names), ranking_weights=weights,
                  values=values, gamma=gamma, info=info, **kw)
+
+
+MAX_MODEL_VALUE = 1e9
+"""Largest magnitude of a model's weights, means, scales and intercepts: trained ones are
+below 1e3; far larger ones overflow the scores to inf and NaN, and choose at random."""
+
+
+def _bounded(a: np.ndarray, source: str, fld: str, bound: float = MAX_MODEL_VALUE):
+    """``a``, or an InputError when a value's magnitude exceeds ``bound``."""
+    if a.size and np.abs(a).max() > bound:
+        k = int(np.abs(a).ravel().argmax())
+        raise InputError(source, fld, f"{a.ravel()[k]!r} exceeds {bound:g} in magnitude")
+    return a
 
 
 def _obj(v, source, fld) -> dict:

@@ -108,6 +108,14 @@ def _parse_heightmap(source: str, hm: Any) -> tuple[Box, ...]:
             raise InputError(source, f"heightmap.{key}", "missing required field")
     origin = _vector(source, "heightmap.origin", hm["origin"], 2)
     r = _number(source, "heightmap.resolution", hm["resolution"], positive=True)
+    # Bounded before the cells become boxes: far beyond the extent limits, the box
+    # arithmetic itself would overflow.
+    if r > MAX_SPAN:
+        raise InputError(source, "heightmap.resolution", f"at most {MAX_SPAN:g} m, got {r!r}")
+    for i, x in enumerate(origin):
+        if abs(x) > 1e6:
+            raise InputError(source, "heightmap.origin",
+                             f"element {i}: at most 1e6 m from the world origin, got {x!r}")
     rows = hm["heights"]
     if not isinstance(rows, list) or not rows:
         raise InputError(source, "heightmap.heights",
