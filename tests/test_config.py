@@ -67,6 +67,12 @@ def test_check_config_catches_values_yaml_set_after_construction():
         check_config(sim)
     assert e.value.field == "crawl.stride", f"named {e.value.field!r}"
     check_config(SimConfig())  # the defaults pass
+    for data, field in [("plant: {kp: -1.0}", "plant.kp"), ("ik_solver: ipopt", "ik_solver"),
+                        ("monitor: {off_force: 5.0}", "monitor.off_force"),
+                        ("start: {yaw_jitter_deg: 1000.0}", "start.yaw_jitter_deg")]:
+        with pytest.raises(ConfigRangeError) as e:
+            check_config(yaml_load_typed(schema=SimConfig, data=data))
+        assert e.value.field == field, f"{data}: named {e.value.field!r}"
     train = yaml_load_typed(schema=TrainConfig, data="reward: {fall: -1.0}\ngamma: 0.5")
     with pytest.raises(ConfigRangeError, match="reward.fall"):
         check_config(train)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from footdrake.errors import ConfigRangeError, check_ranges
 from footdrake.robot.model import LEGS
 
 CHANNELS: tuple[str, ...] = (("body",) + tuple(f"{leg}_thigh" for leg in LEGS)
@@ -38,6 +39,14 @@ class MonitorConfig:
     """Body roll or pitch beyond this is a fall-over [deg]."""
     period: float = 0.01
     """Monitor update period [s]."""
+
+    def __post_init__(self):
+        check_ranges(self, {"on_force": (0, None, "open"), "off_force": (0, None),
+                            "debounce": (0, 1), "max_tilt_deg": (0, 90, "open"),
+                            "period": (0, 1, "open")})
+        if self.off_force > self.on_force:  # the hysteresis band would be inverted
+            raise ConfigRangeError("off_force", f"must be <= on_force ({self.on_force!r}), "
+                                                f"got {self.off_force!r}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,6 +3,7 @@
 
 from dataclasses import dataclass, field
 
+from footdrake.errors import ConfigRangeError, check_ranges
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
@@ -22,6 +23,10 @@ class PlantConfig:
     """Derivative gain [N m s / rad]."""
     friction: float = 1.0
 
+    def __post_init__(self):
+        check_ranges(self, {"time_step": (0, 0.01, "open"), "kp": (0, 1e4, "open"),
+                            "kd": (0, 1e3), "friction": (0, 10, "open")})
+
 
 @dataclass
 class StartConfig:
@@ -31,6 +36,9 @@ class StartConfig:
     """Half-width of the uniform start-position perturbation [m]."""
     yaw_jitter_deg: float = 3.0
     """Half-width of the uniform start-yaw perturbation [deg]."""
+
+    def __post_init__(self):
+        check_ranges(self, {"position_jitter": (0, 0.5), "yaw_jitter_deg": (0, 180)})
 
 
 @dataclass
@@ -52,3 +60,12 @@ class SimConfig:
     """Standing time before the first step and after a re-placement [s]."""
     check_period: float = 0.1
     """How often the run loop checks for the goal and for falls [s]."""
+
+    def __post_init__(self):
+        check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
+                            "check_period": (0, 10, "open")})
+        from footdrake.control.ik_system import FootIKSolver  # pydrake: imported late
+
+        if self.ik_solver not in FootIKSolver.SOLVERS:
+            raise ConfigRangeError("ik_solver", f"must be one of {FootIKSolver.SOLVERS}, got "
+                                                f"{self.ik_solver!r}")
