@@ -1,4 +1,7 @@
-"""One error type for bad input, so the command line can report it in one line."""
+"""One error type for bad input, so the command line can report it in one line; and the
+configs' range checks, whose errors the file loaders turn into it."""
+
+import dataclasses
 
 
 class InputError(Exception):
@@ -62,8 +65,6 @@ def check_config(config, prefix: str = "") -> None:
     """Runs the range checks of ``config`` and of every config nested in it (a SimConfig's
     sections): for configs whose fields were set after construction, as Drake's
     ``yaml_load_typed`` does.  Raises ConfigRangeError naming the dotted field."""
-    import dataclasses
-
     for f in dataclasses.fields(config):
         v = getattr(config, f.name)
         if dataclasses.is_dataclass(v) and not isinstance(v, type):
