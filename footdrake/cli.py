@@ -64,7 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--json", default=None, help="write the run's metrics as JSON")
     w.add_argument("--max-sim-time", type=_positive_float, default=None,
                    help="simulated seconds before giving up (default: from the terrain length)")
-    w.add_argument("--no-progress", action="store_true", help="no progress bar")
+    w.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (none either when stderr is not a terminal)")
 
     t = sub.add_parser("terrain", help="list, export or show terrains")
     tsub = t.add_subparsers(dest="terrain_command", required=True, parser_class=_Parser)
@@ -141,6 +142,10 @@ def _dispatch(args) -> int:
 def main(argv=None) -> int:
     """Entry point of the console script."""
     args = build_parser().parse_args(argv)
+    if getattr(args, "no_progress", True) is False and not sys.stderr.isatty():
+        # Progress bars are for a person watching: logs and pipes get only the results
+        # and, on bad input, the one error line.
+        args.no_progress = True
     try:
         return int(_dispatch(args) or 0)
     except InputError as e:

@@ -184,6 +184,18 @@ def test_a_plugin_returning_no_index_ends_the_walk_naming_it(plugin_file):
 
 
 @pytest.mark.integration
+def test_cli_reports_a_bad_choice_in_exactly_one_line(run_cli, plugin_file):
+    # No --no-progress: stderr is a pipe here, so no progress bar may precede the error.
+    p = run_cli("walk", "--terrain", "flat", "--policy", f"{plugin_file}:minus_one",
+                "--max-sim-time", "2")
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert p.stderr.splitlines() == [
+        f"footdrake: error: {plugin_file}: minus_one: choose(): returned -1; a candidate "
+        "index is an integer in 0-134"], repr(p.stderr[-2000:])
+    assert p.stdout == "", "no record is printed for a run that failed"
+
+
+@pytest.mark.integration
 def test_cli_walk_and_evaluate_with_the_example_plugin(run_cli, tmp_path):
     spec = f"{EXAMPLE}:EdgeAvoidingPolicy"
     p = run_cli("walk", "--terrain", "flat", "--policy", spec, "--max-sim-time", "1.5",

@@ -164,23 +164,28 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
     reached = False
     stuck_replacements = 0
     wall0 = time.perf_counter()
-    simulator.Initialize()
-    t = 0.0
-    while t < max_t - 1e-9:
-        t = min(t + sim.check_period, max_t)
-        simulator.AdvanceTo(t)
+    try:
+        simulator.Initialize()
+        t = 0.0
+        while t < max_t - 1e-9:
+            t = min(t + sim.check_period, max_t)
+            simulator.AdvanceTo(t)
+            if bar is not None:
+                bar.n = t
+                bar.refresh()
+            if terrain.crossed_goal_line(body_xy(walk, context)):
+                reached = True
+                break
+            metrics = walk.monitor.metrics_output.Eval(walk.monitor.GetMyContextFromRoot(context))
+            fallen = metrics[2] > 0.5
+            stuck = walk.planner.get_planner_state(walk.planner.GetMyContextFromRoot(context)).stuck
+            if fallen or stuck:
+                stuck_replacements += int(stuck and not fallen)
+                replace_after_fall(walk, simulator, goal, stuck=stuck and not fallen)
+    except BaseException:
         if bar is not None:
-            bar.n = t
-            bar.refresh()
-        if terrain.crossed_goal_line(body_xy(walk, context)):
-            reached = True
-            break
-        metrics = walk.monitor.metrics_output.Eval(walk.monitor.GetMyContextFromRoot(context))
-        fallen = metrics[2] > 0.5
-        stuck = walk.planner.get_planner_state(walk.planner.GetMyContextFromRoot(context)).stuck
-        if fallen or stuck:
-            stuck_replacements += int(stuck and not fallen)
-            replace_after_fall(walk, simulator, goal, stuck=stuck and not fallen)
+            bar.close()  # clears its line, so an error or Ctrl-C prints on a clean one
+        raise
     wall = time.perf_counter() - wall0
     if bar is not None:
         bar.close()
