@@ -188,7 +188,7 @@ MALFORMED = [
     # Too large to perceive: the field that reaches farthest from the start is named.
     (("goal",), [1000.0, 0.0], "goal"),
     (("boxes", 1, "size"), [1e9, 1e9, 0.05], "boxes[1].size"),
-    (("boxes", 0, "center"), [0.5, -60.0, 0.01], "boxes[0].center"),
+    (("boxes", 0, "center"), [0.5, -200.0, 0.01], "boxes[0].center"),
     (("heightmap", "resolution"), 20.0, "heightmap"),  # a 20 m x 20 m cell: 400 m^2
     # Taller than MAX_HEIGHT: the size when it alone is too tall, else the centre.
     (("boxes", 1, "size"), [0.1, 0.1, 1e308], "boxes[1].size"),
@@ -210,12 +210,17 @@ def test_malformed_documents_name_the_field(path, value, field):
 
 
 def test_terrain_extent_limits_hold_at_their_bounds():
-    # A 50 m course along x passes; 2 cm longer fails.  15 m x 15 m (225 m^2) passes; the
-    # same reaching 17 m across (255 m^2) fails on area though no axis exceeds 50 m.
+    # The perceived map (start, goal and boxes, widened by MAP_MARGIN on each side) may
+    # cover MAX_AREA.  A long, narrow course fits; its width grown a little does not.
+    from footdrake.terrain.heightmap import MAP_MARGIN
+    from footdrake.terrain.io import MAX_AREA
+
     doc = _doc()
     doc["boxes"] = []
-    for goal, ok in (([49.98, 0.0], True), ([50.02, 0.0], False),
-                     ([15.0, 15.0], True), ([15.0, 17.0], False)):
+    m = 2 * MAP_MARGIN
+    long = MAX_AREA / m - m  # a map of exactly MAX_AREA for a course along x
+    for goal, ok in (([long - 0.01, 0.0], True), ([long + 0.01, 0.0], False),
+                     ([14.0, 14.0], True), ([16.0, 16.0], False)):
         doc["goal"] = goal
         if ok:
             terrain_from_dict(doc, "ok.json")
@@ -223,7 +228,7 @@ def test_terrain_extent_limits_hold_at_their_bounds():
         with pytest.raises(InputError) as err:
             terrain_from_dict(doc, "big.json")
         assert err.value.field == "goal", f"goal {goal}: named {err.value.field!r}"
-        assert "at most 50 m" in err.value.message, err.value.message
+        assert f"over {MAX_AREA:g} m^2" in err.value.message, err.value.message
 
 
 def test_the_valid_base_document_parses():

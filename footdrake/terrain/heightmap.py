@@ -25,6 +25,10 @@ def patch_offsets(size: float, n: int) -> np.ndarray:
     return _OFFSETS[key]
 
 
+MAP_MARGIN = 0.4
+"""How far [m] a perceived map extends beyond the terrain's start, goal and boxes."""
+
+
 @dataclass(frozen=True, eq=False)
 class HeightMap:
     """Heights on a grid: ``heights[iy, ix]`` is the height of the cell centred at
@@ -40,7 +44,7 @@ class HeightMap:
         resolution: float = 0.01,
         noise_std: float = 0.0,
         seed: int | None = None,
-        margin: float = 0.4,
+        margin: float = MAP_MARGIN,
     ) -> "HeightMap":
         """Samples a terrain on a grid (cell centres), with optional Gaussian height noise.
 

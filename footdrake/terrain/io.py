@@ -18,6 +18,7 @@ import numpy as np
 
 from footdrake.errors import InputError
 from footdrake.io import atomic_write_text, check_format, describe_json_value, load_json
+from footdrake.terrain.heightmap import MAP_MARGIN
 from footdrake.terrain.terrain import Box, Terrain
 
 FORMAT = "footdrake-terrain/1"
@@ -27,14 +28,16 @@ _BOX_KEYS = ("center", "size")
 _HEIGHTMAP_KEYS = ("origin", "resolution", "heights")
 EXTRAS_HEIGHTMAP = "heightmap"
 """Key of ``Terrain.extras`` holding the original ``"heightmap"`` object of a file."""
-MAX_SPAN = 50.0
-"""Largest extent [m] of a terrain (start, goal and boxes) along x or along y."""
 MAX_HEIGHT = 10.0
 """Highest box top [m] (the robot stands 20 cm tall; a taller box is a wall either way)."""
 MAX_AREA = 250.0
-"""Largest area [m^2] of a terrain's xy bounding box.  Each run perceives it as a grid of
+"""Largest area [m^2] of a terrain's perceived map: the xy bounding box of start, goal and
+boxes, widened by heightmap.MAP_MARGIN on every side.  Each run perceives it as a grid of
 1 cm cells (HeightMap); 250 m^2 is 2.5 million cells, some 20 MB per map layer, where a
-terrain far larger would exhaust memory in the middle of a run."""
+terrain far larger would exhaust memory in the middle of a run.  A long, narrow course
+(100 m x 1.6 m) fits."""
+MAX_CELL = 50.0
+"""Widest ``heightmap`` cell [m]."""
 
 
 def _is_number(v: Any) -> bool:
@@ -110,8 +113,8 @@ def _parse_heightmap(source: str, hm: Any) -> tuple[Box, ...]:
     r = _number(source, "heightmap.resolution", hm["resolution"], positive=True)
     # Bounded before the cells become boxes: far beyond the extent limits, the box
     # arithmetic itself would overflow.
-    if r > MAX_SPAN:
-        raise InputError(source, "heightmap.resolution", f"at most {MAX_SPAN:g} m, got {r!r}")
+    if r > MAX_CELL:
+        raise InputError(source, "heightmap.resolution", f"at most {MAX_CELL:g} m, got {r!r}")
     for i, x in enumerate(origin):
         if abs(x) > 1e6:
             raise InputError(source, "heightmap.origin",
@@ -195,10 +198,11 @@ def terrain_from_dict(d: Any, source: str) -> Terrain:
 
 
 def _check_extent(source: str, start, goal, boxes, fields) -> None:
-    """InputError unless start, goal and the boxes fit within MAX_SPAN and MAX_AREA; it
+    """InputError unless the perceived map of start, goal and the boxes fits MAX_AREA; it
     names the field that reaches farthest from the start."""
     def fits(span) -> bool:
-        return span.max() <= MAX_SPAN and span.prod() <= MAX_AREA
+        # Python floats: a product beyond 1e308 is inf without a numpy overflow warning.
+        return (float(span[0]) + 2 * MAP_MARGIN) * (float(span[1]) + 2 * MAP_MARGIN) <= MAX_AREA
 
     pts = [np.asarray(start, float), np.asarray(goal, float)]
     names = ["start", "goal"]
@@ -213,8 +217,8 @@ def _check_extent(source: str, start, goal, boxes, fields) -> None:
         return
     field = names[int(np.abs(pts - pts[0]).max(1).argmax())]
     raise InputError(source, field, f"the terrain would span {span[0]:.4g} m x {span[1]:.4g} m "
-                     f"(start, goal and boxes); at most {MAX_SPAN:g} m along each axis and "
-                     f"{MAX_AREA:g} m^2 in all")
+                     f"(start, goal and boxes), a map of over {MAX_AREA:g} m^2 with its "
+                     f"{MAP_MARGIN:g} m margin")
 
 
 def load_terrain(path: str | os.PathLike) -> Terrain:
