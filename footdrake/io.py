@@ -122,6 +122,30 @@ def load_json(path: str | os.PathLike) -> Any:
         raise InputError(str(path), "file", "not UTF-8 text") from None
     except json.JSONDecodeError as e:
         raise InputError(str(path), f"line {e.lineno}", f"invalid JSON: {e.msg}") from None
+    except ValueError as e:  # an integer of more digits than Python converts (4300)
+        raise InputError(str(path), "file", f"invalid JSON: {e}") from None
+
+
+def is_json_number(v: Any) -> bool:
+    """Whether a parsed JSON value is a number (an int or a float, not true or false:
+    JSON booleans arrive as bool, a subclass of int)."""
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def is_finite_json_number(v: Any) -> bool:
+    """is_json_number, and finite as a float: not NaN or infinity, nor an integer too large
+    for a float (converting one raises OverflowError)."""
+    if not is_json_number(v):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
+def is_json_int(v: Any) -> bool:
+    """Whether a parsed JSON value is an integer (not true or false)."""
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def describe_json_value(v: Any) -> str:
@@ -172,16 +196,16 @@ def config_from_json(cls, obj: Any, source: str, field: str):
                 raise InputError(source, where,
                                  f"expected true or false, got {describe_json_value(v)}")
         elif kind is int:
-            if isinstance(v, bool) or not isinstance(v, int):
+            if not is_json_int(v):
                 raise InputError(source, where,
                                  f"expected an integer, got {describe_json_value(v)}")
         elif kind is str:
             if not isinstance(v, str):
                 raise InputError(source, where, f"expected a string, got {describe_json_value(v)}")
         else:
-            if isinstance(v, bool) or not isinstance(v, int | float):
+            if not is_json_number(v):
                 raise InputError(source, where, f"expected a number, got {describe_json_value(v)}")
-            if not math.isfinite(float(v)):
+            if not is_finite_json_number(v):
                 raise InputError(source, where, f"must be finite, got {v!r}")
             v = float(v)
         kwargs[key] = v

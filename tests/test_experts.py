@@ -145,6 +145,7 @@ BAD_FILES = [
     ("demonstrations[3].state.p_WB", lambda d: d["demonstrations"][3]["state"]["p_WB"]
      .__setitem__(0, -40.0)),
     ("demonstrations[3].goal", lambda d: d["demonstrations"][3].update(goal=[300.0, 0.0])),
+    ("demonstrations[3].goal[0]", lambda d: d["demonstrations"][3].update(goal=[10**400, 0])),
     ("demonstrations[3].state.rpy_WB[0]", lambda d: d["demonstrations"][3]["state"]["rpy_WB"]
      .__setitem__(0, 1e308)),
 ]

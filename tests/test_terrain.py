@@ -187,6 +187,7 @@ MALFORMED = [
     (("heightmap", "heights"), [[0.01, None]], "heightmap.heights[0][1]"),
     # Too large to perceive: the field that reaches farthest from the start is named.
     (("goal",), [1000.0, 0.0], "goal"),
+    (("goal",), [10**400, 0.0], "goal"),  # an integer too large for a float
     (("boxes", 1, "size"), [1e9, 1e9, 0.05], "boxes[1].size"),
     (("boxes", 0, "center"), [0.5, -200.0, 0.01], "boxes[0].center"),
     (("heightmap", "resolution"), 20.0, "heightmap"),  # a 20 m x 20 m cell: 400 m^2
@@ -236,7 +237,8 @@ def test_the_valid_base_document_parses():
     terrain_from_dict(_with(("name",), "ok"), "ok.json")
 
 
-@pytest.mark.parametrize(("text", "field"), [("[1, 2]", "(top level)"), ("{", "line 1")])
+@pytest.mark.parametrize(("text", "field"), [("[1, 2]", "(top level)"), ("{", "line 1"),
+                                             ("[" + "9" * 5000 + "]", "file")])
 def test_unreadable_files_are_input_errors(tmp_path, text, field):
     p = tmp_path / "t.json"
     p.write_text(text)

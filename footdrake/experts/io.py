@@ -40,6 +40,9 @@ from footdrake.io import (
     check_format,
     config_from_json,
     describe_json_value,
+    is_finite_json_number,
+    is_json_int,
+    is_json_number,
     load_json,
 )
 from footdrake.planning.candidates import CandidateConfig
@@ -107,11 +110,6 @@ def save_demos(demoset: DemoSet, path: str | os.PathLike) -> None:
 _describe = describe_json_value
 
 
-def _is_number(v: Any) -> bool:
-    # JSON true/false arrive as bool, a subclass of int: not numbers here.
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def _check_keys(src: str, field: str, obj: Any, required: tuple[str, ...],
                 optional: tuple[str, ...] = ()) -> dict:
     if not isinstance(obj, dict):
@@ -128,7 +126,7 @@ def _check_keys(src: str, field: str, obj: Any, required: tuple[str, ...],
 
 
 def _int(src: str, field: str, v: Any, lo: int | None = None, hi: int | None = None) -> int:
-    if not isinstance(v, int) or isinstance(v, bool):
+    if not is_json_int(v):
         raise InputError(src, field, f"expected an integer, got {_describe(v)}")
     if lo is not None and v < lo:
         raise InputError(src, field, f"must be >= {lo}, got {v}")
@@ -151,9 +149,9 @@ def _array(src: str, field: str, v: Any, shape: tuple[int | None, ...]) -> np.nd
             w = f"{where}[{i}]"
             if depth + 1 < len(shape):
                 walk(e, depth + 1, w)
-            elif not _is_number(e):
+            elif not is_json_number(e):
                 raise InputError(src, w, f"expected a number, got {_describe(e)}")
-            elif not math.isfinite(float(e)):
+            elif not is_finite_json_number(e):
                 raise InputError(src, w, f"must be finite, got {e!r}")
     walk(v, 0, field)
     return np.array(v, dtype=float)

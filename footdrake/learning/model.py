@@ -48,7 +48,13 @@ import numpy as np
 from footdrake.errors import ConfigRangeError, InputError, check_config, check_ranges
 from footdrake.experts.dataset import Demonstration, DemoSet
 from footdrake.gait.crawl import CrawlConfig, nominal_foothold_xy
-from footdrake.io import atomic_write_json, check_format, config_from_json, load_json
+from footdrake.io import (
+    atomic_write_json,
+    check_format,
+    config_from_json,
+    is_finite_json_number,
+    load_json,
+)
 from footdrake.learning.features import (
     FOOTHOLD_FEATURE_NAMES,
     LINEAR_FEATURE_NAMES,
@@ -310,9 +316,8 @@ def model_from_dict(doc: dict, source: str = "model") -> "Model":
                      f"{f}.{k}") for k in ("theta", "mean", "scale"))
         if not (scale >= 1e-9).all():
             raise InputError(source, f + ".scale", "every scale must be >= 1e-9")
-        intercept, delta = (
-            float(_bounded(np.array([_number(d.get(k, 0.0), source, f"{f}.{k}")]), source,
-                           f"{f}.{k}")[0]) for k in ("intercept", "delta"))
+        intercept, delta = (float(_bounded(_number(d.get(k, 0.0), source, f"{f}.{k}"), source,
+                                           f"{f}.{k}")) for k in ("intercept", "delta"))
         values[v] = LinearValue(tuple(vn), theta, mean, scale, intercept, delta)
 
     info = doc.get("training", {})
@@ -327,11 +332,13 @@ MAX_MODEL_VALUE = 1e9
 below 1e3; far larger ones overflow the scores to inf and NaN, and choose at random."""
 
 
-def _bounded(a: np.ndarray, source: str, fld: str, bound: float = MAX_MODEL_VALUE):
-    """``a``, or an InputError when a value's magnitude exceeds ``bound``."""
+def _bounded(a, source: str, fld: str, bound: float = MAX_MODEL_VALUE) -> np.ndarray:
+    """``a`` (an array or a number) as an array, or an InputError when a value's magnitude
+    exceeds ``bound``."""
+    a = np.asarray(a)
     if a.size and np.abs(a).max() > bound:
         k = int(np.abs(a).ravel().argmax())
-        raise InputError(source, fld, f"{a.ravel()[k]!r} exceeds {bound:g} in magnitude")
+        raise InputError(source, fld, f"{float(a.ravel()[k])!r} exceeds {bound:g} in magnitude")
     return a
 
 
@@ -351,7 +358,7 @@ def _keys(d: dict, source: str, prefix: str, required: set, optional: set) -> No
 
 
 def _number(v, source, fld) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not is_finite_json_number(v):
         raise InputError(source, fld, f"expected a finite number, got {v!r}")
     return float(v)
 
@@ -372,6 +379,8 @@ def _array(v, source, fld, ndim: int, length: int | None = None,
         a = np.array(v, dtype=float)
     except (TypeError, ValueError):
         raise InputError(source, fld, "expected numbers in a rectangular array") from None
+    except OverflowError:  # an integer too large for a float
+        raise InputError(source, fld, "contains non-finite values") from None
     if a.ndim != ndim or (ndim == 1 and any(isinstance(x, bool) for x in v)):
         raise InputError(source, fld, f"expected a {ndim}-d array of numbers, got shape {a.shape}")
     if not np.isfinite(a).all():

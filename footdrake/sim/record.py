@@ -1,5 +1,7 @@
 """The run record: what one walk reports (``walk --json``, one record per ``evaluate`` run)."""
 
+from footdrake.io import is_finite_json_number, is_json_int
+
 # The keys of one run record, in DESIGN.md's order (walk --json; one record per run of
 # evaluate).  runs.csv has exactly these columns in this order.
 RECORD_KEYS = (
@@ -27,10 +29,6 @@ def record_problem(record: dict) -> tuple[str, str] | None:
     """(key, what is wrong) for the first field of a run record (all RECORD_KEYS present)
     that no walk can produce, or None: so that a resumed evaluation does not tabulate a
     damaged record file."""
-    def number(v) -> bool:
-        return isinstance(v, int | float) and not isinstance(v, bool) and v == v \
-            and abs(v) != float("inf")
-
     for key in ("terrain", "policy"):
         if not isinstance(record[key], str):
             return key, f"expected a string, got {record[key]!r}"
@@ -39,17 +37,17 @@ def record_problem(record: dict) -> tuple[str, str] | None:
             return key, f"expected true or false, got {record[key]!r}"
     for key in ("seed",) + _COUNTS:
         v = record[key]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        if not is_json_int(v) or v < 0:
             return key, f"expected a non-negative integer, got {v!r}"
     if record["success"] != (record["reached_goal"] and record["falls"] == 0):
         return "success", "must be reached_goal and no falls"
     for key in ("distance_m", "mean_speed_m_s") + _TIMES:
-        if not number(record[key]):
+        if not is_finite_json_number(record[key]):
             return key, f"expected a finite number, got {record[key]!r}"
     for key in _TIMES:
         if record[key] < 0:
             return key, f"must be >= 0, got {record[key]!r}"
     rtf = record["realtime_factor"]  # None when the wall time rounds to 0
-    if rtf is not None and not (number(rtf) and rtf >= 0):
+    if rtf is not None and not (is_finite_json_number(rtf) and rtf >= 0):
         return "realtime_factor", f"expected a finite number >= 0 or null, got {rtf!r}"
     return None

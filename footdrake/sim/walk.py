@@ -119,7 +119,7 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
             if not is_plugin(config.policy):
                 raise  # a built-in policy broke the contract: an internal failure
             # A plugin's choose() returned no candidate index: one line naming the plugin.
-            raise plugin_error(config.policy, e) from None
+            raise plugin_error(config.policy, e.what) from None
 
 
 def one_blas_thread():
@@ -182,13 +182,10 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
             if fallen or stuck:
                 stuck_replacements += int(stuck and not fallen)
                 replace_after_fall(walk, simulator, goal, stuck=stuck and not fallen)
-    except BaseException:
+        wall = time.perf_counter() - wall0
+    finally:
         if bar is not None:
-            bar.close()  # clears its line, so an error or Ctrl-C prints on a clean one
-        raise
-    wall = time.perf_counter() - wall0
-    if bar is not None:
-        bar.close()
+            bar.close()  # on an error or Ctrl-C too: its line is cleared before they print
     if walk.visualizer is not None:
         walk.visualizer.StopRecording()
         walk.visualizer.PublishRecording()

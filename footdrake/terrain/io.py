@@ -10,14 +10,20 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 import os
 from typing import Any
 
 import numpy as np
 
 from footdrake.errors import InputError
-from footdrake.io import atomic_write_text, check_format, describe_json_value, load_json
+from footdrake.io import (
+    atomic_write_text,
+    check_format,
+    describe_json_value,
+    is_finite_json_number,
+    is_json_number,
+    load_json,
+)
 from footdrake.terrain.heightmap import MAP_MARGIN
 from footdrake.terrain.terrain import Box, Terrain
 
@@ -40,19 +46,14 @@ MAX_CELL = 50.0
 """Widest ``heightmap`` cell [m]."""
 
 
-def _is_number(v: Any) -> bool:
-    # JSON true/false arrive as bool, a subclass of int: they are not numbers here.
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def _number(source: str, field: str, v: Any, *, positive: bool = False,
             nonnegative: bool = False, where: str = "") -> float:
     """A finite number (optionally > 0 or >= 0); ``where`` prefixes the message."""
-    if not _is_number(v):
+    if not is_json_number(v):
         raise InputError(source, field, f"{where}expected a number, got {_describe(v)}")
-    x = float(v)
-    if not math.isfinite(x):
+    if not is_finite_json_number(v):
         raise InputError(source, field, f"{where}must be finite, got {v!r}")
+    x = float(v)
     if positive and not x > 0:
         raise InputError(source, field, f"{where}must be > 0, got {v!r}")
     if nonnegative and not x >= 0:
@@ -192,30 +193,34 @@ def terrain_from_dict(d: Any, source: str) -> Terrain:
         boxes.extend(_parse_heightmap(source, d["heightmap"]))
         fields += ["heightmap"] * (len(boxes) - len(fields))
         extras[EXTRAS_HEIGHTMAP] = copy.deepcopy(d["heightmap"])
-    _check_extent(source, start, goal, boxes, fields)
-    return Terrain(name=name, start=start, goal=goal, boxes=tuple(boxes),
-                   description=description, extras=extras)
+    terrain = Terrain(name=name, start=start, goal=goal, boxes=tuple(boxes),
+                      description=description, extras=extras)
+    _check_extent(source, terrain, fields)
+    return terrain
 
 
-def _check_extent(source: str, start, goal, boxes, fields) -> None:
-    """InputError unless the perceived map of start, goal and the boxes fits MAX_AREA; it
-    names the field that reaches farthest from the start."""
-    def fits(span) -> bool:
-        # Python floats: a product beyond 1e308 is inf without a numpy overflow warning.
-        return (float(span[0]) + 2 * MAP_MARGIN) * (float(span[1]) + 2 * MAP_MARGIN) <= MAX_AREA
+def _map_area(width: float, depth: float) -> float:
+    """Area [m^2] of the perceived map of an xy extent ``width`` x ``depth`` (widened by
+    MAP_MARGIN on every side), in Python floats: beyond 1e308 it is inf, with no numpy
+    overflow warning."""
+    return (float(width) + 2 * MAP_MARGIN) * (float(depth) + 2 * MAP_MARGIN)
 
-    pts = [np.asarray(start, float), np.asarray(goal, float)]
+
+def _check_extent(source: str, terrain: Terrain, fields: list[str]) -> None:
+    """InputError unless the terrain's perceived map fits MAX_AREA; it names the field
+    (``fields``: one per box) that reaches farthest from the start."""
+    lo, hi = terrain.bounds_xy(0.0)  # the extent HeightMap.from_terrain widens by its margin
+    span = hi - lo
+    if _map_area(*span) <= MAX_AREA:
+        return
+    pts = [np.asarray(terrain.start, float), np.asarray(terrain.goal, float)]
     names = ["start", "goal"]
-    for b, f in zip(boxes, fields, strict=True):
+    for b, f in zip(terrain.boxes, fields, strict=True):
         if f != "heightmap":  # a box too large by itself, or one placed too far away
-            f += ".center" if fits(np.asarray(b.size[:2], float)) else ".size"
+            f += ".center" if _map_area(*b.size[:2]) <= MAX_AREA else ".size"
         pts += [b.lower_xy, b.upper_xy]
         names += [f, f]
-    pts = np.array(pts)
-    span = pts.max(0) - pts.min(0)
-    if fits(span):
-        return
-    field = names[int(np.abs(pts - pts[0]).max(1).argmax())]
+    field = names[int(np.abs(np.array(pts) - pts[0]).max(1).argmax())]
     raise InputError(source, field, f"the terrain would span {span[0]:.4g} m x {span[1]:.4g} m "
                      f"(start, goal and boxes), a map of over {MAX_AREA:g} m^2 with its "
                      f"{MAP_MARGIN:g} m margin")
