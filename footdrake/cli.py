@@ -14,6 +14,8 @@ from footdrake.errors import InputError
 from footdrake.planning.registry import PLUGIN_FORM, POLICY_NAMES
 
 _POLICY_HELP = f"{' | '.join(POLICY_NAMES)}, or your own as {PLUGIN_FORM}"
+_SIM_CONFIG_HELP = ("YAML SimConfig: plant, crawl, candidates, perception, monitor, start, ... "
+                    "(keys left out keep their defaults)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -64,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--json", default=None, help="write the run's metrics as JSON")
     w.add_argument("--max-sim-time", type=_positive_float, default=None,
                    help="simulated seconds before giving up (default: from the terrain length)")
+    w.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
     w.add_argument("--no-progress", action="store_true",
                    help="no progress bar (none either when stderr is not a terminal)")
 
@@ -83,11 +86,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="training terrains (names or files; default: the built-in training set)")
     d.add_argument("--count", type=_positive_int, default=29)
     d.add_argument("--seed", type=_nonneg_int, default=0)
+    d.add_argument("--config", default=None,
+                   help="YAML SimConfig: the crawl, candidates and perception the expert "
+                        "demonstrates with (default: the defaults)")
     d.add_argument("--out", required=True)
 
     tr = sub.add_parser("train", help="learn templates, ranking and value functions")
     tr.add_argument("--demos", required=True)
     tr.add_argument("--out", required=True)
+    tr.add_argument("--config", default=None,
+                    help="YAML TrainConfig: templates, features, reward, eq. 6 and eq. 7 "
+                         "settings (default: the defaults)")
 
     e = sub.add_parser("evaluate", help="policies x terrains x runs, with tables and figures")
     e.add_argument("--model", default=None)
@@ -99,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--jobs", type=_positive_int, default=1)
     e.add_argument("--html-dir", default=None)
     e.add_argument("--max-sim-time", type=_positive_float, default=None)
+    e.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
     e.add_argument("--out", required=True)
     e.add_argument("--no-progress", action="store_true")
 

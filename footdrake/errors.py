@@ -57,6 +57,13 @@ def check_ranges(config, ranges: dict[str, tuple]) -> None:
                                          f"{right}, got {v!r}")
 
 
+def check_choice(config, name: str, choices: tuple) -> None:
+    """Raises ConfigRangeError unless the field ``name`` of ``config`` is one of ``choices``."""
+    v = getattr(config, name)
+    if v not in choices:
+        raise ConfigRangeError(name, f"must be one of {', '.join(map(repr, choices))}, got {v!r}")
+
+
 def _g(v, unbounded: str) -> str:
     return unbounded if v is None else f"{v:g}"
 

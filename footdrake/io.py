@@ -1,5 +1,5 @@
 """Atomic file writes, JSON reads that report bad files as InputError, file hashes, and
-config dataclasses read from JSON objects."""
+config dataclasses read from JSON objects and YAML files."""
 
 from __future__ import annotations
 
@@ -173,45 +173,93 @@ def check_format(source: str, obj: Any, expected: str) -> dict:
     return obj
 
 
-def config_from_json(cls, obj: Any, source: str, field: str):
-    """A config dataclass ``cls`` from a JSON object (the ``field`` of file ``source``).
+def config_from_json(cls, obj: Any, source: str, field: str, *, numbers_as_text: bool = False):
+    """A config dataclass ``cls`` from a JSON object (the ``field`` of file ``source``; ""
+    for a whole file).
 
     Unknown keys are errors and missing keys take the dataclass's defaults; each value must
-    have its default's type (a bool, an integer, or a finite number for a float field).
-    The dataclass's own range checks (errors.check_ranges) then run.  Every problem is an
-    InputError naming the file and the full field, e.g. ``configs.reward.fall_margin``.
+    have its default's type (a bool, an integer, a string, a finite number for a float
+    field, an object for a nested config such as a SimConfig's sections).  With
+    ``numbers_as_text`` a float field also takes text that reads as a number, as Drake's
+    ``yaml_load_typed`` does (YAML 1.1 reads ``1e-3`` as text).  The dataclass's own range
+    checks (errors.check_ranges) then run.  Every problem is an InputError naming the file
+    and the full field, e.g. ``configs.reward.fall_margin``.
     """
     if not isinstance(obj, dict):
-        raise InputError(source, field, f"expected an object, got {describe_json_value(obj)}")
+        raise InputError(source, field or "(top level)",
+                         f"expected an object, got {describe_json_value(obj)}")
     defaults = cls()
     names = [f.name for f in dataclasses.fields(cls)]
     kwargs = {}
     for key, v in obj.items():
-        where = f"{field}.{key}"
+        where = f"{field}.{key}" if field else str(key)
         if key not in names:
             raise InputError(source, where, f"unknown key (allowed: {', '.join(names)})")
-        kind = type(getattr(defaults, key))
-        if kind is bool:
-            if not isinstance(v, bool):
-                raise InputError(source, where,
-                                 f"expected true or false, got {describe_json_value(v)}")
-        elif kind is int:
-            if not is_json_int(v):
-                raise InputError(source, where,
-                                 f"expected an integer, got {describe_json_value(v)}")
-        elif kind is str:
-            if not isinstance(v, str):
-                raise InputError(source, where, f"expected a string, got {describe_json_value(v)}")
-        else:
-            if not is_json_number(v):
-                raise InputError(source, where, f"expected a number, got {describe_json_value(v)}")
-            if not is_finite_json_number(v):
-                raise InputError(source, where, f"must be finite, got {v!r}")
-            v = float(v)
-        kwargs[key] = v
+        default = getattr(defaults, key)
+        if dataclasses.is_dataclass(default):
+            kwargs[key] = config_from_json(type(default), v, source, where,
+                                           numbers_as_text=numbers_as_text)
+            continue
+        kwargs[key] = _config_value(type(default), v, source, where, numbers_as_text)
     try:
         return cls(**kwargs)
     except ConfigRangeError as e:
-        raise InputError(source, f"{field}.{e.field}", e.message) from None
+        raise InputError(source, f"{field}.{e.field}" if field else e.field, e.message) from None
     except (TypeError, ValueError) as e:
-        raise InputError(source, field, str(e)) from None
+        raise InputError(source, field or "(top level)", str(e)) from None
+
+
+def _config_value(kind: type, v: Any, source: str, where: str, numbers_as_text: bool):
+    """``v`` checked against a config field's type ``kind`` (config_from_json)."""
+    if kind is bool:
+        if not isinstance(v, bool):
+            raise InputError(source, where, f"expected true or false, got {describe_json_value(v)}")
+    elif kind is int:
+        if not is_json_int(v):
+            raise InputError(source, where, f"expected an integer, got {describe_json_value(v)}")
+    elif kind is str:
+        if not isinstance(v, str):
+            raise InputError(source, where, f"expected a string, got {describe_json_value(v)}")
+    else:
+        raw = v
+        if numbers_as_text and isinstance(v, str):
+            try:
+                v = float(v)
+            except ValueError:
+                raise InputError(source, where, f"expected a number, got {v!r}") from None
+        if not is_json_number(v):
+            raise InputError(source, where, f"expected a number, got {describe_json_value(v)}")
+        if not is_finite_json_number(v):
+            raise InputError(source, where, f"must be finite, got {raw!r}")
+        v = float(v)
+    return v
+
+
+def config_from_yaml(cls, path: str | os.PathLike):
+    """A config dataclass ``cls`` (a SimConfig, a TrainConfig) from a YAML file.
+
+    The YAML is read by Drake (``pydrake.common.yaml.yaml_load_data``), so a file that
+    ``yaml_load_typed(schema=cls, filename=path)`` reads gives the same config; the keys
+    and values are then checked by config_from_json, so that a bad file is one InputError
+    naming the file and the dotted field (``crawl.stride``) where yaml_load_typed would
+    raise one of several exception types, some without the field.  Keys left out keep
+    their defaults; an empty file is the default config.
+    """
+    from pydrake.common.yaml import yaml_load_data
+    from yaml import YAMLError
+
+    src = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(src, "file", "no such file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(src, "file", f"cannot be read ({e})") from None
+    try:
+        doc = yaml_load_data(text)
+    except YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "(top level)"
+        what = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise InputError(src, where, f"not valid YAML: {what}") from None
+    return config_from_json(cls, {} if doc is None else doc, src, "", numbers_as_text=True)

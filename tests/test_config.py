@@ -1,9 +1,13 @@
 """Configuration is typed dataclasses that Drake's yaml_load_typed reads; unknown keys fail."""
 
+from pathlib import Path
+
 import pytest
 from pydrake.common.yaml import yaml_load_typed
 
+from footdrake.errors import InputError
 from footdrake.gait.crawl import CrawlConfig
+from footdrake.io import config_from_yaml
 from footdrake.learning.model import TrainConfig
 from footdrake.planning.candidates import CandidateConfig
 from footdrake.planning.reward import RewardWeights
@@ -76,3 +80,74 @@ def test_check_config_catches_values_yaml_set_after_construction():
     train = yaml_load_typed(schema=TrainConfig, data="reward: {fall: -1.0}\ngamma: 0.5")
     with pytest.raises(ConfigRangeError, match="reward.fall"):
         check_config(train)
+
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.parametrize("cls, name", [(SimConfig, "sim_config.yaml"),
+                                       (TrainConfig, "train_config.yaml")])
+def test_example_config_files_hold_the_defaults(cls, name):
+    path = EXAMPLES / name
+    assert config_from_yaml(cls, path) == cls(), f"{name} has drifted from {cls.__name__}()"
+    assert yaml_load_typed(schema=cls, filename=str(path)) == cls(), \
+        f"Drake's yaml_load_typed reads {name} differently"
+
+
+def test_config_from_yaml_reads_what_yaml_load_typed_reads(tmp_path):
+    text = ("plant: {kp: 2.5e1, contact_model: hydroelastic_with_fallback}\n"
+            "crawl:\n  stride: 0.10\n  swing_duration: 1e-1\ncandidates: {grid_x: 11}\n"
+            "ik_solver: snopt\n")
+    path = tmp_path / "sim.yaml"
+    path.write_text(text)
+    ours = config_from_yaml(SimConfig, path)
+    assert ours == yaml_load_typed(schema=SimConfig, data=text), "differs from Drake's reading"
+    assert (ours.plant.kp, ours.crawl.swing_duration, ours.candidates.grid_x) == (25.0, 0.1, 11)
+    assert isinstance(ours.crawl.swing_duration, float), "'1e-1' (YAML text) read as a float"
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# nothing set\n")
+    assert config_from_yaml(SimConfig, empty) == SimConfig(), "an empty file is the defaults"
+
+
+@pytest.mark.parametrize("text, field, what", [
+    ("crawl: {strid: 0.1}", "crawl.strid", "unknown key"),
+    ("gait: {}", "gait", "unknown key"),
+    ("crawl: {stride: abc}", "crawl.stride", "expected a number"),
+    ("crawl: {stride: .nan}", "crawl.stride", "must be finite"),
+    ("crawl: {stride: 1e400}", "crawl.stride", "must be finite"),
+    ("crawl: {stride: -1}", "crawl.stride", "must be in (0, 0.5]"),
+    ("crawl: [1, 2]", "crawl", "expected an object"),
+    ("candidates: {grid_x: 2.5}", "candidates.grid_x", "expected an integer"),
+    ("candidates: {grid_x: true}", "candidates.grid_x", "expected an integer"),
+    ("ik_solver: 3", "ik_solver", "expected a string"),
+    ("ik_solver: ipopt", "ik_solver", "must be one of"),
+    ("plant: {discrete_contact_approximation: tamsi}", "plant.discrete_contact_approximation",
+     "must be one of"),
+    ("plant: {contact_model: hydroelastic}", "plant.contact_model", "must be one of"),
+    ("monitor: {on_force: 0.1}", "monitor.off_force", "must be <= on_force"),
+    ("- 1", "(top level)", "expected an object"),
+    ("crawl:\n  stride: 0.1\n bad", "line 3, column 2", "not valid YAML"),
+])
+def test_config_from_yaml_bad_files_name_the_file_and_field(tmp_path, text, field, what):
+    path = tmp_path / "sim.yaml"
+    path.write_text(text + "\n")
+    with pytest.raises(InputError) as e:
+        config_from_yaml(SimConfig, path)
+    assert (e.value.source, e.value.field) == (str(path), field), e.value
+    assert what in e.value.message, e.value
+    assert "\n" not in str(e.value), "one line"
+
+
+def test_train_config_from_yaml_checks_its_sections_and_solver(tmp_path):
+    path = tmp_path / "train.yaml"
+    path.write_text("reward: {fall: -1}\n")
+    with pytest.raises(InputError, match="reward.fall: must be in"):
+        config_from_yaml(TrainConfig, path)
+    path.write_text("solver: gurobi\n")
+    with pytest.raises(InputError, match="solver: must be one of 'clarabel', 'osqp'"):
+        config_from_yaml(TrainConfig, path)
+    path.write_text("alpha: 1e-2\nreward: {edge_clearance: 0.03}\n")
+    cfg = config_from_yaml(TrainConfig, path)
+    assert (cfg.alpha, cfg.reward.edge_clearance) == (0.01, 0.03)
+    with pytest.raises(InputError, match="file: no such file"):
+        config_from_yaml(TrainConfig, tmp_path / "missing.yaml")

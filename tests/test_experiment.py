@@ -310,6 +310,33 @@ def test_evaluate_resumes_and_refuses_other_config(tmp_path, fake_sim):
     assert fake_sim == []
 
 
+def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path, fake_sim):
+    from dataclasses import asdict, replace
+
+    from footdrake.sim.config import SimConfig
+
+    sim = SimConfig(crawl=replace(SimConfig().crawl, stride=0.1))
+    out = tmp_path / "out"
+    summary = _eval(out, sim=sim)
+    assert fake_sim and all(c.sim == sim for c in fake_sim), "every run walks --config's sim"
+    assert summary["config"]["sim"] == asdict(sim), "summary.json records the SimConfig"
+    with pytest.raises(InputError, match=r"config\.sim: recorded crawl\.stride = 0\.1 but "
+                                         r"this evaluation has 0\.12"):
+        _eval(out)
+    # A record written before the SimConfig was recorded was made with the defaults.
+    out2 = tmp_path / "out2"
+    _eval(out2)
+    path = out2 / "runs" / "flat__nominal__seed0.json"
+    doc = json.loads(path.read_text())
+    del doc["config"]["sim"]
+    path.write_text(json.dumps(doc))
+    fake_sim.clear()
+    _eval(out2)
+    assert fake_sim == [], "an old record without 'sim' counts as made with the defaults"
+    with pytest.raises(InputError, match="config.sim"):
+        _eval(out2, sim=sim)
+
+
 def test_evaluate_html_dir_one_recording_per_run(tmp_path, fake_sim):
     html = tmp_path / "html"
     _eval(tmp_path / "out", html_dir=html, runs=2)

@@ -667,10 +667,22 @@ def test_train_command(tmp_path, monkeypatch, capsys, demos):
 
     monkeypatch.setattr(io, "load_demos", lambda path: demos)
     out = tmp_path / "model.json"
-    rc = run_train_command(types.SimpleNamespace(demos="demos.json", out=str(out)))
+    rc = run_train_command(types.SimpleNamespace(demos="demos.json", out=str(out), config=None))
     assert rc == 0
     text = capsys.readouterr().out
     assert "before pruning" in text and "kept templates" in text
     assert "eq. 7 QP proposed" in text and "eq. 7 QP lee2006" in text
     assert "training time" in text
-    assert M.load_model(out).info["n_demonstrations"] == len(demos)
+    default = M.load_model(out)
+    assert default.info["n_demonstrations"] == len(demos)
+    # --config: a YAML TrainConfig; keys left out keep their defaults.
+    cfg = tmp_path / "train.yaml"
+    cfg.write_text("n_suboptimal: 1\nreward: {edge_clearance: 0.03}\n")
+    out1 = tmp_path / "model1.json"
+    assert run_train_command(types.SimpleNamespace(demos="demos.json", out=str(out1),
+                                                   config=str(cfg))) == 0
+    m1 = M.load_model(out1)
+    assert m1.reward_weights.edge_clearance == 0.03 and m1.gamma == default.gamma
+    q0, q1 = default.info["qp"]["lee2006"], m1.info["qp"]["lee2006"]
+    assert q1["constraints"] < q0["constraints"], \
+        f"one sub-optimal candidate per demonstration must give fewer margin constraints: {q1} {q0}"

@@ -78,6 +78,25 @@ def test_walk_cli_rejects_a_malformed_terrain_file(run_cli, tmp_path):
     assert "Traceback" not in p.stderr and not out.exists()
 
 
+def test_walk_cli_config_sets_the_sim_config(run_cli, tmp_path):
+    # A shorter stride covers less ground in the same simulated time; a bad config file is
+    # one line naming the file and the field, before any work.
+    args = ("walk", "--terrain", "flat", "--policy", "nominal", "--max-sim-time", "4",
+            "--no-progress")
+    base = run_cli(*args)
+    cfg = tmp_path / "short.yaml"
+    cfg.write_text("crawl: {stride: 0.06}\n")
+    short = run_cli(*args, "--config", cfg)
+    assert base.returncode == 0 and short.returncode == 0, base.stderr + short.stderr
+    d0, d1 = (json.loads(p.stdout)["distance_m"] for p in (base, short))
+    assert d1 < 0.75 * d0, f"half the stride should walk well under the default's {d0} m: {d1}"
+    cfg.write_text("crawl: {stride: -0.06}\n")
+    out = tmp_path / "walk.json"
+    bad = run_cli(*args, "--config", cfg, "--json", out)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+    assert f"{cfg}: crawl.stride: must be in (0, 0.5]" in bad.stderr and not out.exists()
+
+
 def test_walk_cli_rejects_bad_options(run_cli):
     p = run_cli("walk", "--policy", "nope")
     assert p.returncode == 2 and p.stderr.count("\n") == 1

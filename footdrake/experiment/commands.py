@@ -17,6 +17,8 @@ REPRODUCE_EVAL_SEED = 0
 
 def run_evaluate_command(args) -> int:
     """``footdrake evaluate``: runs the grid into ``--out`` and prints the tables."""
+    from footdrake.sim.commands import sim_config_option
+
     summary = evaluate(
         model=args.model,
         terrains=args.terrains,
@@ -28,6 +30,7 @@ def run_evaluate_command(args) -> int:
         out_dir=args.out,
         max_sim_time=args.max_sim_time,
         progress=not args.no_progress,
+        sim=sim_config_option(args.config),
     )
     out = Path(args.out)
     print((out / "tables.md").read_text(encoding="utf-8"), end="")

@@ -6,7 +6,7 @@ Run k of a (terrain, policy) pair uses seed ``seed + k``.  Runs go to parallel w
 run is saved at once as its own record file ``OUT/runs/<terrain>__<policy>__seed<k>.json``
 so an interrupted evaluation loses nothing, and a rerun with the same ``--out`` only runs
 what is missing.  Records made under another configuration (model file, max_sim_time,
-terrain file contents, footdrake version) are refused rather than mixed in.
+terrain file contents, SimConfig, footdrake version) are refused rather than mixed in.
 
 Outputs in OUT (DESIGN.md section 3, ``evaluate --out DIR``): runs.csv, runs.json,
 summary.json, tables.md, collisions.png, falls.png.
@@ -14,6 +14,7 @@ summary.json, tables.md, collisions.png, falls.png.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 from collections.abc import Sequence
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import footdrake
-from footdrake.errors import InputError
+from footdrake.errors import InputError, check_config
 from footdrake.experiment.summary import (
     RECORD_KEYS,
     plot_counts,
@@ -53,7 +54,7 @@ TEST_TERRAINS = ("terrain1", "terrain2", "terrain3", "terrain4")
 
 # The fields of a run's configuration that must agree between a recorded run and a
 # rerun for the recorded result to be reused.
-_CHECKED_CONFIG = ("model_sha256", "max_sim_time", "terrain_sha256", "policy_sha256",
+_CHECKED_CONFIG = ("model_sha256", "max_sim_time", "terrain_sha256", "policy_sha256", "sim",
                    "footdrake_version")
 
 OUTPUT_FILES = ("runs.csv", "runs.json", "summary.json", "tables.md", "collisions.png",
@@ -182,15 +183,18 @@ def _validate_terrains(terrains: Sequence[str]) -> dict[str, str | None]:
 
 
 def run_one(terrain: str, policy: str, model: str | None, seed: int,
-            max_sim_time: float | None, html: str | None) -> dict:
+            max_sim_time: float | None, html: str | None, sim=None) -> dict:
     """One simulated run in the current process (the parallel worker's body).
 
-    Takes plain arguments only: the worker builds its own diagram.
+    Takes plain arguments (and the SimConfig dataclass, None for the defaults) only: the
+    worker builds its own diagram.
     """
+    from footdrake.sim.config import SimConfig
     from footdrake.sim.walk import WalkConfig, run_walk
 
     return run_walk(WalkConfig(terrain=terrain, policy=policy, model=model, seed=int(seed),
-                               max_sim_time=max_sim_time, html=html, progress=False))
+                               max_sim_time=max_sim_time, html=html, progress=False,
+                               sim=sim if sim is not None else SimConfig()))
 
 
 def _worker(index: int, kwargs: dict) -> tuple[int, dict]:
@@ -237,15 +241,45 @@ def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> d
                          f"{cfg.get('policy')!r} seed {cfg.get('seed')!r}, not "
                          f"{spec.terrain!r} {spec.policy!r} {spec.seed}")
     for key in _CHECKED_CONFIG:
-        if cfg.get(key) != run_config[key]:
+        # Records from before the SimConfig was recorded were made with the defaults.
+        recorded = cfg.get(key, _default_sim_dict() if key == "sim" else None)
+        if recorded != run_config[key]:
+            if key == "sim":
+                diff = _config_difference(recorded, run_config[key])
+                raise InputError(src, "config.sim", f"recorded {diff}; use another --out or "
+                                                    f"delete {runs_dir}")
             raise InputError(src, f"config.{key}",
-                             f"recorded {cfg.get(key)!r} but this evaluation has "
+                             f"recorded {recorded!r} but this evaluation has "
                              f"{run_config[key]!r}; use another --out or delete {runs_dir}")
     record = doc.get("record")
     problem = _record_problem(record, spec)
     if problem is not None:
         raise InputError(src, *problem)
     return {k: record[k] for k in RECORD_KEYS}
+
+
+def _default_sim_dict() -> dict:
+    from footdrake.sim.config import SimConfig
+
+    return dataclasses.asdict(SimConfig())
+
+
+def _config_difference(recorded, current: dict) -> str:
+    """The first setting in which a recorded SimConfig (a dict, or not one) differs from
+    this evaluation's, as text: "crawl.stride = 0.1 but this evaluation has 0.12"."""
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in d.items():
+            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+        return out
+
+    if not isinstance(recorded, dict):
+        return f"{recorded!r}, not a SimConfig"
+    a, b = flat(recorded), flat(current)
+    for k in sorted(set(a) | set(b)):
+        if a.get(k, "(none)") != b.get(k, "(none)"):
+            return f"{k} = {a.get(k, '(none)')!r} but this evaluation has {b.get(k, '(none)')!r}"
+    return "another SimConfig"
 
 
 def evaluate(
@@ -259,6 +293,7 @@ def evaluate(
     out_dir: str | os.PathLike | None = None,
     max_sim_time: float | None = None,
     progress: bool = False,
+    sim=None,
 ) -> dict:
     """Runs policies x terrains x runs (resuming what ``out_dir`` already holds) and
     writes the outputs of ``evaluate --out`` (DESIGN.md section 3).
@@ -273,6 +308,7 @@ def evaluate(
       out_dir: output folder (required).
       max_sim_time: simulated seconds per run; None = derived from the terrain length.
       progress: show a progress bar over runs (stderr).
+      sim: the SimConfig of every run (``--config``); None = the defaults.
 
     Returns:
       The summary, as written to summary.json: ``{"config": {...}, "rows": [...]}``.
@@ -292,6 +328,12 @@ def evaluate(
         max_sim_time = float(max_sim_time)
         if not (max_sim_time > 0 and max_sim_time != float("inf")):
             raise InputError("--max-sim-time", str(max_sim_time), "must be positive and finite")
+    if sim is None:
+        from footdrake.sim.config import SimConfig
+
+        sim = SimConfig()
+    check_config(sim)  # a SimConfig read by yaml_load_typed skipped its sections' checks
+    sim_dict = dataclasses.asdict(sim)
     check_output_dir("--out", out_dir)
     check_output_dir("--html-dir", html_dir)
     specs = plan_runs(terrains, policies, runs, seed)
@@ -317,6 +359,7 @@ def evaluate(
             "model": None if model is None else str(model),
             "model_sha256": model_sha,
             "max_sim_time": max_sim_time,
+            "sim": sim_dict,
             "footdrake_version": footdrake.__version__,
         }
 
@@ -345,7 +388,7 @@ def evaluate(
             html_path.mkdir(parents=True, exist_ok=True)
     if todo:
         _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time,
-                     runs_dir, jobs, progress)
+                     sim, runs_dir, jobs, progress)
 
     ordered = [records[i] for i in range(len(specs))]
     _check_terrain_names(specs, ordered)
@@ -360,6 +403,7 @@ def evaluate(
             "model_sha256": model_sha,
             "terrain_sha256": {t: h for t, h in terrain_hashes.items() if h is not None},
             "max_sim_time": max_sim_time,
+            "sim": sim_dict,
             "footdrake_version": footdrake.__version__,
         },
         "rows": summarize(ordered),
@@ -369,7 +413,7 @@ def evaluate(
     return summary
 
 
-def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time,
+def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time, sim,
                  runs_dir, jobs, progress) -> None:
     from joblib import Parallel, delayed
     from tqdm import tqdm
@@ -378,7 +422,7 @@ def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim
         h = html_for(spec)
         return {"terrain": spec.terrain, "policy": spec.policy, "model": model_path,
                 "seed": spec.seed, "max_sim_time": max_sim_time,
-                "html": None if h is None else str(h)}
+                "html": None if h is None else str(h), "sim": sim}
 
     bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc="evaluate",
                disable=not progress, dynamic_ncols=True)

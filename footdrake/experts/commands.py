@@ -1,7 +1,7 @@
 """``footdrake demonstrate``: collect expert demonstrations into a ``footdrake-demos/1`` file.
 
     footdrake demonstrate --expert oracle|interactive [--terrains NAME|FILE ...]
-                          [--count N] [--seed N] --out FILE
+                          [--count N] [--seed N] [--config SIM.yaml] --out FILE
 
 Default terrains: the built-in training set; default count: 29 (the paper's).  The test
 terrains terrain1..terrain4 are refused (demonstrations never see them).  The file is
@@ -36,6 +36,9 @@ def run_demonstrate_command(args) -> int:
     # Refuse bad input before any work (and before a Meshcat server starts).
     check_demonstration_terrains(terrains)
     check_output_file("--out", args.out)
+    from footdrake.sim.commands import sim_config_option
+
+    sim = sim_config_option(getattr(args, "config", None))
     count = int(getattr(args, "count", None) or DEFAULT_COUNT)
     seed = int(getattr(args, "seed", 0) or 0)
     if args.expert == "oracle":
@@ -43,8 +46,9 @@ def run_demonstrate_command(args) -> int:
             if sys.stderr.isatty():  # a person watching; pipes and logs stay quiet
                 sys.stderr.write(f"footdrake: the oracle walks {name} ...\n")
 
-        demos = collect_oracle_demonstrations(terrains, count=count, seed=seed,
-                                              progress=progress)
+        demos = collect_oracle_demonstrations(terrains, count=count, seed=seed, crawl=sim.crawl,
+                                              candidate_config=sim.candidates,
+                                              perception=sim.perception, progress=progress)
     else:
         from pydrake.geometry import StartMeshcat
 
@@ -59,7 +63,9 @@ def run_demonstrate_command(args) -> int:
               flush=True)
         expert = InteractiveExpert(meshcat=meshcat, input_fn=input,
                                    output_fn=lambda text: print(text, flush=True))
-        demos = collect_interactive_demonstrations(expert, terrains, count=count, seed=seed)
+        demos = collect_interactive_demonstrations(expert, terrains, count=count, seed=seed,
+                                                   crawl=sim.crawl, candidate_config=sim.candidates,
+                                                   perception=sim.perception)
         expert.close()
         if len(demos) == 0:
             raise InputError("--expert", "interactive", "no demonstrations collected; nothing "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-from footdrake.io import check_output_file, reported_as
+from footdrake.io import check_output_file, config_from_yaml, reported_as
 from footdrake.learning import model as learning_model
 
 
@@ -16,10 +16,12 @@ def run_train_command(args) -> int:
     from footdrake.experts.io import load_demos
 
     check_output_file("--out", args.out)
+    config = (learning_model.TrainConfig() if args.config is None
+              else config_from_yaml(learning_model.TrainConfig, args.config))
     t0 = time.perf_counter()
     demos = load_demos(args.demos)
     t_load = time.perf_counter() - t0
-    model = learning_model.train(demos, learning_model.TrainConfig(), source=str(args.demos))
+    model = learning_model.train(demos, config, source=str(args.demos))
     with reported_as("--out", args.out):
         learning_model.save_model(model, args.out)
     total = time.perf_counter() - t0

@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from footdrake.errors import ConfigRangeError, InputError, check_config, check_ranges
+from footdrake.errors import ConfigRangeError, InputError, check_choice, check_config, check_ranges
 from footdrake.experts.dataset import Demonstration, DemoSet
 from footdrake.gait.crawl import CrawlConfig, nominal_foothold_xy
 from footdrake.io import (
@@ -71,6 +71,7 @@ from footdrake.learning.templates import (
     extract_patches,
     template_features,
 )
+from footdrake.learning.value_function import SOLVERS as QP_SOLVERS
 from footdrake.learning.value_function import Eq7ValueFunction, select_suboptimal
 from footdrake.planning.candidates import CandidateConfig
 from footdrake.planning.reward import RewardWeights, reward
@@ -433,6 +434,7 @@ class TrainConfig:
                             "beta": (0, None), "n_suboptimal": (1, None), "seed": (0, None)})
         if not 0 <= self.gamma < 1:
             raise ConfigRangeError("gamma", f"must be in [0, 1), got {self.gamma!r}")
+        check_choice(self, "solver", QP_SOLVERS)
 
 
 @dataclass(frozen=True, eq=False)

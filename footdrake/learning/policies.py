@@ -24,6 +24,7 @@ import weakref
 
 import numpy as np
 
+from footdrake.gait.crawl import CrawlConfig
 from footdrake.learning.features import (
     LINEAR_FEATURE_NAMES,
     linear_features,
@@ -104,10 +105,13 @@ class RankingPolicy:
 class ValueFunctionPolicy:
     """Eq. 4: argmax over candidates of R(s, a) + gamma V-hat(F(s, a))."""
 
-    def __init__(self, model: Model, variant: str = "proposed"):
+    def __init__(self, model: Model, variant: str = "proposed", crawl: CrawlConfig | None = None):
+        """``crawl``: the gait the robot walks, whose swing the reward predicts (default: the
+        model's, the gait its demonstrations were made with)."""
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
         self.model = model
+        self.crawl = crawl if crawl is not None else model.crawl
         self.variant = variant
         self.name = variant
         # phi = the linear features, then for "proposed" the templates at the last-placed
@@ -128,7 +132,7 @@ class ValueFunctionPolicy:
         """R(s, a) + gamma V-hat(F(s, a)) for candidates ``idx`` (default all)."""
         m = self.model
         p, nxt, ok = _subset(candidates, idx)
-        r = reward(state, p, nxt, ok, goal_xy, height_map, m.crawl, m.reward_weights)
+        r = reward(state, p, nxt, ok, goal_xy, height_map, self.crawl, m.reward_weights)
         tail = 0.0
         if self._templates is not None and len(self._templates):
             tail = template_scores(self._templates, height_map, nxt.p_WF_moved,

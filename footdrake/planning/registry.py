@@ -142,7 +142,7 @@ def make_policy(name: str, terrain, model_path: str | None, sim):
         model = load_model(path)
         if name == "ranking":
             return RankingPolicy(model)
-        return ValueFunctionPolicy(model, variant=name)
+        return ValueFunctionPolicy(model, variant=name, crawl=sim.crawl)
     check_policy(name)
     raise AssertionError(name)
 

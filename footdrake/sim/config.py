@@ -3,7 +3,7 @@
 
 from dataclasses import dataclass, field
 
-from footdrake.errors import ConfigRangeError, check_ranges
+from footdrake.errors import check_choice, check_ranges
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
@@ -23,9 +23,17 @@ class PlantConfig:
     """Derivative gain [N m s / rad]."""
     friction: float = 1.0
 
+    DISCRETE_CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")
+    """Drake's discrete contact approximations the walk accepts (TAMSI is deprecated)."""
+    CONTACT_MODELS = ("point", "hydroelastic_with_fallback")
+    """Drake's contact models the walk accepts: the terrain's boxes and the robot carry no
+    hydroelastic properties, so strict "hydroelastic" has nothing to work with."""
+
     def __post_init__(self):
         check_ranges(self, {"time_step": (0, 0.01, "open"), "kp": (0, 1e4, "open"),
                             "kd": (0, 1e3), "friction": (0, 10, "open")})
+        check_choice(self, "discrete_contact_approximation", self.DISCRETE_CONTACT_APPROXIMATIONS)
+        check_choice(self, "contact_model", self.CONTACT_MODELS)
 
 
 @dataclass
@@ -66,6 +74,4 @@ class SimConfig:
                             "check_period": (0, 10, "open")})
         from footdrake.control.ik_system import FootIKSolver  # pydrake: imported late
 
-        if self.ik_solver not in FootIKSolver.SOLVERS:
-            raise ConfigRangeError("ik_solver", f"must be one of {FootIKSolver.SOLVERS}, got "
-                                                f"{self.ik_solver!r}")
+        check_choice(self, "ik_solver", FootIKSolver.SOLVERS)

@@ -1,0 +1,43 @@
+# A walk's settings (footdrake.sim.config.SimConfig), all at their defaults.
+# Copy this file, change what you study and pass it to walk, evaluate or demonstrate:
+#     footdrake walk --config my_sim.yaml
+# Keys you leave out keep their defaults; an unknown key or an out-of-range value is an
+# error naming the file and the field (README: Configuration).  Lengths in metres, times
+# in seconds.
+plant:                      # the physics (DESIGN.md section 6's measured choices)
+  time_step: 0.002
+  discrete_contact_approximation: sap   # sap | similar | lagged
+  contact_model: point                  # point | hydroelastic_with_fallback
+  kp: 20.0                  # joint PD gains [N m / rad], [N m s / rad]
+  kd: 0.5
+  friction: 1.0
+crawl:                      # the static crawl (gait/crawl.py)
+  stride: 0.12
+  body_height: 0.105        # body centre above the mean foothold height
+  stance_width: 0.1         # a foot's lateral distance from the centre line
+  shift_duration: 0.2
+  swing_duration: 0.24
+  step_clearance: 0.025     # swing apex above the highest terrain under the path
+  stability_margin: 0.03    # body centre this far inside the support triangle
+  max_body_tilt: 0.35       # [rad]
+candidates:                 # the candidate grid around the nominal foothold
+  grid_x: 15                # along the heading
+  grid_y: 9                 # across it
+  spacing_x: 0.006
+  spacing_y: 0.006
+perception:                 # the perceived height map
+  resolution: 0.01
+  noise_std: 0.002          # Gaussian noise per cell, drawn from the run's seed
+monitor:                    # collision and fall-over detection (DESIGN.md section 5)
+  on_force: 1.0             # [N]
+  off_force: 0.2            # [N]
+  debounce: 0.01
+  max_tilt_deg: 35.0
+  period: 0.01
+start:                      # how a run's seed perturbs the start pose
+  position_jitter: 0.02
+  yaw_jitter_deg: 3.0
+ik_period: 0.04             # IK knot spacing
+ik_solver: nlopt            # nlopt | snopt
+settle_time: 0.32           # standing before the first step and after a re-placement
+check_period: 0.1           # how often the run loop checks for the goal and falls
