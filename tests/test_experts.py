@@ -411,3 +411,25 @@ def test_cli_oracle_writes_a_demo_file(tmp_path):
     assert "short_step" in r.stdout and "3" in r.stdout
     demos = load_demos(out)
     assert len(demos) == 3 and demos.candidates == CandidateConfig()
+
+
+def test_cli_oracle_demonstrates_with_the_config_files_crawl_and_candidates(tmp_path):
+    tfile = tmp_path / "short.json"
+    save_terrain(Terrain("short_step", (0.0, 0.0), (0.55, 0.0),
+                         (Box((0.4, 0.0, 0.01), (0.2, 0.8, 0.02)),)), tfile)
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text("crawl: {stride: 0.1}\ncandidates: {grid_x: 7, grid_y: 5}\n")
+    out = tmp_path / "demos.json"
+    r = _cli("--expert", "oracle", "--terrains", str(tfile), "--count", "2", "--config",
+             str(cfg), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    demos = load_demos(out)
+    assert demos.candidates == CandidateConfig(7, 5) and demos.crawl.stride == 0.1, \
+        "the demonstrations must record the --config they were made with"
+    assert all(len(d.candidates_p_WF) == 35 for d in demos.demonstrations)
+    cfg.write_text("candidates: {grid_x: 0}\n")
+    out.unlink()
+    r = _cli("--expert", "oracle", "--terrains", str(tfile), "--config", str(cfg), "--out",
+             str(out))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert "candidates.grid_x: must be in [1, 99]" in r.stderr and not out.exists()

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from footdrake.experiment.evaluate import OUTPUT_FILES, TEST_TERRAINS, evaluate
 from footdrake.io import check_output_dir, reported_as
+from footdrake.sim.config import sim_config_option
 
 # The paper's protocol (section IV.B-C, DESIGN.md section 4).
 REPRODUCE_DEMONSTRATIONS = 29
@@ -17,8 +18,6 @@ REPRODUCE_EVAL_SEED = 0
 
 def run_evaluate_command(args) -> int:
     """``footdrake evaluate``: runs the grid into ``--out`` and prints the tables."""
-    from footdrake.sim.commands import sim_config_option
-
     summary = evaluate(
         model=args.model,
         terrains=args.terrains,

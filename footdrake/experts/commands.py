@@ -21,6 +21,7 @@ from footdrake.experts.collect import (
 )
 from footdrake.experts.io import save_demos
 from footdrake.io import check_output_file, reported_as
+from footdrake.sim.config import sim_config_option
 
 
 def _terrains(names: list[str] | None):
@@ -36,8 +37,6 @@ def run_demonstrate_command(args) -> int:
     # Refuse bad input before any work (and before a Meshcat server starts).
     check_demonstration_terrains(terrains)
     check_output_file("--out", args.out)
-    from footdrake.sim.commands import sim_config_option
-
     sim = sim_config_option(getattr(args, "config", None))
     count = int(getattr(args, "count", None) or DEFAULT_COUNT)
     seed = int(getattr(args, "seed", 0) or 0)

@@ -6,15 +6,10 @@ import json
 from pathlib import Path
 
 from footdrake.errors import InputError
-from footdrake.io import atomic_write_json, check_output_file, config_from_yaml, reported_as
+from footdrake.io import atomic_write_json, check_output_file, reported_as
 from footdrake.planning.registry import check_policy
-from footdrake.sim.config import SimConfig
+from footdrake.sim.config import sim_config_option
 from footdrake.sim.walk import WalkConfig, run_walk
-
-
-def sim_config_option(path: str | None) -> SimConfig:
-    """The SimConfig of a ``--config`` YAML file, or the defaults without one."""
-    return SimConfig() if path is None else config_from_yaml(SimConfig, path)
 
 
 def run_walk_command(args) -> int:
