@@ -60,7 +60,9 @@ class SimConfig:
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     start: StartConfig = field(default_factory=StartConfig)
     ik_period: float = 0.04
-    """IK knot spacing [s]; the crawl's phase durations are multiples of it."""
+    """IK knot spacing [s]: every ik_period the IK solves for the gait's targets one period
+    ahead and the joint targets are interpolated toward them.  The crawl's default phase
+    durations are multiples of it (knots fall on phase boundaries); others work too."""
     ik_solver: str = "nlopt"
     """The Drake solver behind FootIK's InverseKinematics: "nlopt" or "snopt" (same
     solutions, NLopt about 3x cheaper per solve; see control/ik_system.FootIKSolver)."""
