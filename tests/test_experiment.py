@@ -545,3 +545,20 @@ def test_reproduce_protocol_wiring(tmp_path, monkeypatch, capsys):
     assert cmd.run_reproduce_command(args) == 0
     assert "collect" not in calls and "evaluate" in calls
     assert "reusing" in capsys.readouterr().out
+
+
+def test_evaluate_cli_config_reaches_the_runs_and_the_summary(run_cli, tmp_path):
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text("crawl: {stride: 0.1}\nperception: {noise_std: 0.0}\n")
+    out = tmp_path / "out"
+    args = ("evaluate", "--terrains", "flat", "--policies", "nominal", "--runs", "1",
+            "--max-sim-time", "1", "--out", out, "--no-progress")
+    p = run_cli(*args, "--config", cfg)
+    assert p.returncode == 0, p.stderr
+    sim = json.loads((out / "summary.json").read_text())["config"]["sim"]
+    assert sim["crawl"]["stride"] == 0.1 and sim["perception"]["noise_std"] == 0.0, sim
+    run = json.loads((out / "runs" / "flat__nominal__seed0.json").read_text())
+    assert run["config"]["sim"] == sim, "each run records the SimConfig it walked"
+    p = run_cli(*args)  # the defaults now: refused, not mixed in
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert "config.sim: recorded crawl.stride = 0.1 but this evaluation has 0.12" in p.stderr
