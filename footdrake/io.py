@@ -262,4 +262,7 @@ def config_from_yaml(cls, path: str | os.PathLike):
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "(top level)"
         what = getattr(e, "problem", None) or str(e).splitlines()[0]
         raise InputError(src, where, f"not valid YAML: {what}") from None
+    except Exception as e:  # Drake's loader on valid YAML it cannot take (a key 1: ...)
+        raise InputError(src, "(top level)", f"cannot be read as a config: {type(e).__name__}: "
+                                             f"{e} (keys must be names)") from None
     return config_from_json(cls, {} if doc is None else doc, src, "", numbers_as_text=True)

@@ -127,6 +127,8 @@ def test_config_from_yaml_reads_what_yaml_load_typed_reads(tmp_path):
     ("monitor: {on_force: 0.1}", "monitor.off_force", "must be <= on_force"),
     ("- 1", "(top level)", "expected an object"),
     ("crawl:\n  stride: 0.1\n bad", "line 3, column 2", "not valid YAML"),
+    ("1: 2", "(top level)", "keys must be names"),
+    ("crawl: {stride: 2024-01-01}", "crawl.stride", "expected a number"),
 ])
 def test_config_from_yaml_bad_files_name_the_file_and_field(tmp_path, text, field, what):
     path = tmp_path / "sim.yaml"
