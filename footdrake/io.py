@@ -235,6 +235,12 @@ def _config_value(kind: type, v: Any, source: str, where: str, numbers_as_text: 
     return v
 
 
+def config_option(cls, path: str | os.PathLike | None):
+    """The config of a command's ``--config`` option: ``cls`` from the YAML file ``path``
+    (config_from_yaml), or the defaults ``cls()`` without one."""
+    return cls() if path is None else config_from_yaml(cls, path)
+
+
 def config_from_yaml(cls, path: str | os.PathLike):
     """A config dataclass ``cls`` (a SimConfig, a TrainConfig) from a YAML file.
 

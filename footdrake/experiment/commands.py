@@ -6,8 +6,8 @@ import time
 from pathlib import Path
 
 from footdrake.experiment.evaluate import OUTPUT_FILES, TEST_TERRAINS, evaluate
-from footdrake.io import check_output_dir, reported_as
-from footdrake.sim.config import sim_config_option
+from footdrake.io import check_output_dir, config_option, reported_as
+from footdrake.sim.config import SimConfig
 
 # The paper's protocol (section IV.B-C, DESIGN.md section 4).
 REPRODUCE_DEMONSTRATIONS = 29
@@ -29,7 +29,7 @@ def run_evaluate_command(args) -> int:
         out_dir=args.out,
         max_sim_time=args.max_sim_time,
         progress=not args.no_progress,
-        sim=sim_config_option(args.config),
+        sim=config_option(SimConfig, args.config),
     )
     out = Path(args.out)
     print((out / "tables.md").read_text(encoding="utf-8"), end="")

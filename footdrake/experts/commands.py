@@ -20,8 +20,8 @@ from footdrake.experts.collect import (
     demos_per_terrain,
 )
 from footdrake.experts.io import save_demos
-from footdrake.io import check_output_file, reported_as
-from footdrake.sim.config import sim_config_option
+from footdrake.io import check_output_file, config_option, reported_as
+from footdrake.sim.config import SimConfig
 
 
 def _terrains(names: list[str] | None):
@@ -37,7 +37,10 @@ def run_demonstrate_command(args) -> int:
     # Refuse bad input before any work (and before a Meshcat server starts).
     check_demonstration_terrains(terrains)
     check_output_file("--out", args.out)
-    sim = sim_config_option(getattr(args, "config", None))
+    sim = config_option(SimConfig, getattr(args, "config", None))
+    # The expert demonstrates with the walk's crawl, candidate grid and perception.
+    settings = {"crawl": sim.crawl, "candidate_config": sim.candidates,
+                "perception": sim.perception}
     count = int(getattr(args, "count", None) or DEFAULT_COUNT)
     seed = int(getattr(args, "seed", 0) or 0)
     if args.expert == "oracle":
@@ -45,9 +48,8 @@ def run_demonstrate_command(args) -> int:
             if sys.stderr.isatty():  # a person watching; pipes and logs stay quiet
                 sys.stderr.write(f"footdrake: the oracle walks {name} ...\n")
 
-        demos = collect_oracle_demonstrations(terrains, count=count, seed=seed, crawl=sim.crawl,
-                                              candidate_config=sim.candidates,
-                                              perception=sim.perception, progress=progress)
+        demos = collect_oracle_demonstrations(terrains, count=count, seed=seed,
+                                              progress=progress, **settings)
     else:
         from pydrake.geometry import StartMeshcat
 
@@ -63,8 +65,7 @@ def run_demonstrate_command(args) -> int:
         expert = InteractiveExpert(meshcat=meshcat, input_fn=input,
                                    output_fn=lambda text: print(text, flush=True))
         demos = collect_interactive_demonstrations(expert, terrains, count=count, seed=seed,
-                                                   crawl=sim.crawl, candidate_config=sim.candidates,
-                                                   perception=sim.perception)
+                                                   **settings)
         expert.close()
         if len(demos) == 0:
             raise InputError("--expert", "interactive", "no demonstrations collected; nothing "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 
-from footdrake.io import check_output_file, config_from_yaml, reported_as
+from footdrake.io import check_output_file, config_option, reported_as
 from footdrake.learning import model as learning_model
 
 
@@ -16,8 +16,7 @@ def run_train_command(args) -> int:
     from footdrake.experts.io import load_demos
 
     check_output_file("--out", args.out)
-    config = (learning_model.TrainConfig() if args.config is None
-              else config_from_yaml(learning_model.TrainConfig, args.config))
+    config = config_option(learning_model.TrainConfig, args.config)
     t0 = time.perf_counter()
     demos = load_demos(args.demos)
     t_load = time.perf_counter() - t0

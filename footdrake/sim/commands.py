@@ -6,16 +6,16 @@ import json
 from pathlib import Path
 
 from footdrake.errors import InputError
-from footdrake.io import atomic_write_json, check_output_file, reported_as
+from footdrake.io import atomic_write_json, check_output_file, config_option, reported_as
 from footdrake.planning.registry import check_policy
-from footdrake.sim.config import sim_config_option
+from footdrake.sim.config import SimConfig
 from footdrake.sim.walk import WalkConfig, run_walk
 
 
 def run_walk_command(args) -> int:
     """Runs ``footdrake walk`` (DESIGN.md section 3)."""
     check_policy(args.policy, "--policy")
-    sim = sim_config_option(args.config)
+    sim = config_option(SimConfig, args.config)
     check_output_file("--json", args.json)
     check_output_file("--html", args.html)
     if args.model is not None and not Path(args.model).is_file():

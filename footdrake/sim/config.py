@@ -77,11 +77,3 @@ class SimConfig:
         from footdrake.control.ik_system import FootIKSolver  # pydrake: imported late
 
         check_choice(self, "ik_solver", FootIKSolver.SOLVERS)
-
-
-def sim_config_option(path: str | None) -> SimConfig:
-    """The SimConfig of a ``--config`` YAML file (io.config_from_yaml: a bad file is an
-    InputError naming it and the field), or the defaults without one."""
-    from footdrake.io import config_from_yaml
-
-    return SimConfig() if path is None else config_from_yaml(SimConfig, path)
