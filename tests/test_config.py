@@ -6,6 +6,7 @@ import pytest
 from pydrake.common.yaml import yaml_load_typed
 
 from footdrake.errors import InputError
+from footdrake.experts.oracle import OracleConfig
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.io import config_from_yaml
 from footdrake.learning.model import TrainConfig
@@ -55,7 +56,11 @@ def test_configs_check_their_ranges_where_they_are_made():
     for make, field in [(lambda: CrawlConfig(stride=0.0), "stride"),
                         (lambda: CandidateConfig(grid_y=100), "grid_y"),
                         (lambda: PerceptionConfig(resolution=0.001), "resolution"),
-                        (lambda: RewardWeights(fall_margin=0.0), "fall_margin")]:
+                        (lambda: RewardWeights(fall_margin=0.0), "fall_margin"),
+                        (lambda: OracleConfig(nominal_scale=0.0), "nominal_scale"),
+                        (lambda: OracleConfig(w_edge=-1.0), "w_edge"),
+                        (lambda: OracleConfig(branching=[8, 0]), "branching"),
+                        (lambda: OracleConfig(branching=[]), "branching")]:
         with pytest.raises(ConfigRangeError) as e:
             make()
         assert e.value.field == field, f"named {e.value.field!r}, not {field!r}"

@@ -34,11 +34,12 @@ it.  Every level is one vectorised batch.
 """
 
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy import ndimage
 
+from footdrake.errors import ConfigRangeError, check_ranges
 from footdrake.gait.crawl import (
     CRAWL_ORDER,
     CrawlConfig,
@@ -134,6 +135,24 @@ class OracleConfig:
     """Grid resolution of the oracle's raster of the true terrain [m]."""
     edge_tolerance: float = 0.004
     """Height jumps above this count as terrain edges [m]."""
+
+    def __post_init__(self):
+        # No file or option sets these (demonstrate and --policy expert use the defaults),
+        # but Python callers do: a zero scale would divide by zero in the step cost, a
+        # negative weight reward the hazard it penalises, an empty branching index nothing.
+        weights = [f.name for f in fields(self) if f.name.startswith("w_")] + ["dead_end"]
+        check_ranges(self, {
+            "lookahead": (1, 20), "coarse_from_depth": (1, None), "min_separation": (0, 0.5),
+            "discount": (0, 1, "open"), "nominal_scale": (0, 1, "open"),
+            "tilt_scale": (0, 3.2, "open"), "open_fraction": (0, 1, "open"),
+            "edge_safe": (0, 0.5), "edge_hard": (0, 0.5), "spread_free": (0, 0.5),
+            "lift_free": (0, 0.5), "leg_clearance": (0, 0.5), "body_clearance": (0, 0.5),
+            "field_resolution": (0, 0.05, "open"), "edge_tolerance": (0, 0.1, "open"),
+            **{name: (0, None) for name in weights}})
+        if not self.branching or any(isinstance(b, bool) or not isinstance(b, int) or b < 1
+                                     for b in self.branching):
+            raise ConfigRangeError("branching", "must be a non-empty list of integers >= 1, "
+                                                f"got {self.branching!r}")
 
 
 class TerrainField:
