@@ -330,6 +330,14 @@ def test_pairwise_differences_reduction():
     assert X[0] == pytest.approx(F[0][2] - F[0][0]) and X[1] == pytest.approx(F[0][2] - F[0][3])
     assert X[4:] == pytest.approx(-X[:4])
     assert g.tolist() == [0, 0, 1, 1, 0, 0, 1, 1]
+    # train() hands the matrices over one at a time, from a generator: the same data set.
+    Xg, yg, gg = pairwise_differences((f for f in F), [2, 0],
+                                      [np.array([1, 0, 1, 1], bool), np.ones(3, bool)])
+    assert np.array_equal(Xg, X) and np.array_equal(yg, y) and np.array_equal(gg, g), \
+        "a generator of feature matrices gave another data set than their list"
+    # No demonstration, or none with an alternative: an empty data set, not an error.
+    assert pairwise_differences([], [])[0].shape == (0, 0)
+    assert pairwise_differences([np.ones((1, 3))], [0])[0].shape == (0, 3)
 
 
 def test_l1_ranker_finds_the_one_informative_template():

@@ -507,22 +507,24 @@ def train(demoset: DemoSet, config: TrainConfig | None = None,
     t_lib = time.perf_counter()
 
     # Eq. 6 ranking on pairwise differences, on reachable candidates only.
-    feats, chosen = [], []
-    for c in ctx:
-        idx = np.flatnonzero(c.reachable)
-        feats.append(ranking_features(c.next_states.take(idx), c.p_WF[idx], c.p_nominal,
-                                      c.goal_xy, c.height_map, cfg.features, cfg.templates,
-                                      library))
-        chosen.append(int(np.searchsorted(idx, c.chosen)))
+    # The feature matrices are made one demonstration at a time as the differences are
+    # taken (a generator): together they are as large as the differences themselves.
+    reach = [np.flatnonzero(c.reachable) for c in ctx]
+    chosen = [int(np.searchsorted(idx, c.chosen)) for c, idx in zip(ctx, reach, strict=True)]
+    feats = (ranking_features(c.next_states.take(idx), c.p_WF[idx], c.p_nominal, c.goal_xy,
+                              c.height_map, cfg.features, cfg.templates, library)
+             for c, idx in zip(ctx, reach, strict=True))
     X, y, _ = pairwise_differences(feats, chosen)
     if len(X) == 0:
         raise InputError(source, "demonstrations",
                          "no demonstration offers a reachable alternative to the expert's choice")
     # Scale columns so that the l1 penalty treats metres, radians and similarities alike;
-    # W is stored in raw units (divided back).
-    col_scale = X[y == 1].std(0)
+    # W is stored in raw units (divided back).  The first half of X holds the differences
+    # (y == 1).  X is scaled in place: LIBLINEAR makes its own copy, twice X's size.
+    col_scale = X[:len(X) // 2].std(0)
     col_scale = np.where(col_scale > 1e-12, col_scale, 1.0)
-    ranker = L1PairwiseRanker(C=cfg.ranking_C, random_state=cfg.seed).fit(X / col_scale, y)
+    X /= col_scale
+    ranker = L1PairwiseRanker(C=cfg.ranking_C, random_state=cfg.seed).fit(X, y)
     w_raw = ranker.coef_ / col_scale
     n_fixed = len(LINEAR_FEATURE_NAMES) + len(FOOTHOLD_FEATURE_NAMES)
     kept, lib_report = prune_library(library, w_raw[n_fixed:])

@@ -21,7 +21,7 @@ weights come out exactly 0; the templates with zero weight are dropped from the 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
@@ -100,12 +100,14 @@ class L1PairwiseRanker(ClassifierMixin, BaseEstimator):
         return self.decision_function(X)
 
 
-def pairwise_differences(features: Sequence[np.ndarray], chosen: Sequence[int],
+def pairwise_differences(features: Iterable[np.ndarray], chosen: Sequence[int],
                          reachable: Sequence[np.ndarray] | None = None):
     """The binary data set of the eq. 6 reduction.
 
     Args:
-      features: per demonstration, the (n_i, d) feature matrix of its candidates.
+      features: per demonstration, the (n_i, d) feature matrix of its candidates; any
+        iterable (train passes a generator, so that one demonstration's matrix at a time
+        is held beside the differences).
       chosen: per demonstration, the index of the expert's candidate.
       reachable: per demonstration, (n_i,) bool; only reachable other candidates make
         pairs (default: all).
@@ -115,19 +117,25 @@ def pairwise_differences(features: Sequence[np.ndarray], chosen: Sequence[int],
       negatives, y is 1 for the former and 0 for the latter, groups (2P,) the demonstration
       index of each row.
     """
-    diffs, groups = [], []
+    diffs, groups, d = [], [], 0
     for i, F in enumerate(features):
         F = np.asarray(F, float)
+        d = F.shape[1]
         c = int(chosen[i])
         mask = np.ones(len(F), bool) if reachable is None else np.asarray(reachable[i], bool).copy()
         mask[c] = False
         diffs.append(F[c] - F[mask])
         groups.append(np.full(int(mask.sum()), i))
-    d = np.asarray(features[0]).shape[1] if len(features) else 0
-    D = np.concatenate(diffs) if diffs else np.zeros((0, d))
+    # X is the largest array of training (2 x pairs x features, gigabytes at a hundred
+    # demonstrations): filled in place rather than concatenated from copies.
+    P = sum(len(D) for D in diffs)
+    X = np.empty((2 * P, d))
+    if diffs:
+        np.concatenate(diffs, out=X[:P])
+    diffs.clear()
+    np.negative(X[:P], out=X[P:])
     g = np.concatenate(groups) if groups else np.zeros(0, int)
-    X = np.concatenate([D, -D])
-    y = np.concatenate([np.ones(len(D), int), np.zeros(len(D), int)])
+    y = np.concatenate([np.ones(P, int), np.zeros(P, int)])
     return X, y, np.concatenate([g, g])
 
 
