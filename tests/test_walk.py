@@ -56,6 +56,7 @@ def test_walk_cli_writes_json_and_self_contained_html(run_cli, tmp_path):
     p = run_cli("walk", "--terrain", "flat", "--policy", "nominal", "--max-sim-time", "1.5",
                 "--json", j, "--html", h, "--no-progress")
     assert p.returncode == 0, p.stderr
+    assert "note" not in p.stderr, f"a clean walk printed a note: {p.stderr}"
     r = json.loads(j.read_text())
     assert set(r) == set(RECORD_KEYS)
     html = h.read_text()
@@ -122,3 +123,24 @@ def test_a_walk_runs_blas_on_one_thread(monkeypatch):
     monkeypatch.setattr(walk_module, "make_policy", lambda *a, **k: Recording())
     simulate_walk(WalkConfig(terrain="flat", policy="nominal", seed=0, max_sim_time=1.5))
     assert seen and max(seen) == 1, f"BLAS threads during the walk's decisions: {seen}"
+
+
+def test_a_stuck_robot_is_re_placed_counted_as_a_fall_and_named(run_cli, tmp_path):
+    # Three feet start on an 8 cm block, the right hind one below it: from there no
+    # foothold is reachable even without stability margin, so the robot is re-placed where
+    # it stands, again and again (DESIGN.md section 5; README, "Stuck counts as a fall").
+    terrain = tmp_path / "straddle.json"
+    terrain.write_text(json.dumps({
+        "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],
+        "boxes": [{"center": [0.15, 0.25, 0.04], "size": [0.9, 0.5, 0.08]},
+                  {"center": [0.3, -0.25, 0.04], "size": [0.6, 0.5, 0.08]}]}))
+    out = tmp_path / "walk.json"
+    p = run_cli("walk", "--terrain", terrain, "--policy", "nominal", "--max-sim-time", "4",
+                "--json", out, "--no-progress")
+    assert p.returncode == 0, p.stderr
+    falls = json.loads(out.read_text())["falls"]
+    notes = [ln for ln in p.stderr.splitlines() if ln.startswith("footdrake: note: ")]
+    assert len(notes) == 1, f"expected one note naming the stuck re-placements: {p.stderr!r}"
+    stuck, total = (int(w) for w in notes[0].split()[2:6:3])  # "K of the F falls ..."
+    assert total == falls and 1 <= stuck <= falls, \
+        f"the note ({notes[0]}) does not match the record's {falls} falls"

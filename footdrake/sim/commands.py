@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from footdrake.errors import InputError
 from footdrake.io import atomic_write_json, check_output_file, config_option, reported_as
 from footdrake.planning.registry import check_policy
 from footdrake.sim.config import SimConfig
-from footdrake.sim.walk import WalkConfig, run_walk
+from footdrake.sim.walk import WalkConfig, simulate_walk
 
 
 def run_walk_command(args) -> int:
@@ -20,11 +21,24 @@ def run_walk_command(args) -> int:
     check_output_file("--html", args.html)
     if args.model is not None and not Path(args.model).is_file():
         raise InputError("--model", args.model, "no such file")
-    record = run_walk(WalkConfig(terrain=args.terrain, policy=args.policy, model=args.model,
-                                 seed=args.seed, max_sim_time=args.max_sim_time,
-                                 html=args.html, progress=not args.no_progress, sim=sim))
+    outcome = simulate_walk(WalkConfig(terrain=args.terrain, policy=args.policy,
+                                       model=args.model, seed=args.seed,
+                                       max_sim_time=args.max_sim_time, html=args.html,
+                                       progress=not args.no_progress, sim=sim))
+    record = outcome.record
     print(json.dumps(record, indent=2))
+    if outcome.stuck_replacements:
+        # The record counts them as falls (README, "Stuck counts as a fall"); say which,
+        # or a run that never moves (a start across a step edge) looks like one that tips.
+        print(f"footdrake: note: {stuck_note(outcome.stuck_replacements, record['falls'])}",
+              file=sys.stderr)
     if args.json:
         with reported_as("--json", args.json):
             atomic_write_json(args.json, record)
     return 0
+
+
+def stuck_note(stuck: int, falls: int) -> str:
+    """What ``walk`` says on stderr when falls were re-placements of a stuck robot."""
+    return (f"{stuck} of the {falls} falls were a stuck robot (no reachable foothold, even "
+            "without stability margin) re-placed where it stood")
