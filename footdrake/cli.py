@@ -116,6 +116,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True)
     r.add_argument("--jobs", type=_positive_int, default=2)
     r.add_argument("--runs", type=_positive_int, default=10)
+    r.add_argument("--config", default=None,
+                   help="YAML SimConfig for every stage: the demonstrations' crawl, "
+                        "candidates and perception, and the runs (default: the defaults)")
+    r.add_argument("--train-config", default=None,
+                   help="YAML TrainConfig for the training (default: the defaults)")
     r.add_argument("--no-progress", action="store_true")
 
     b = sub.add_parser("bench", help="speed figures")

@@ -272,3 +272,25 @@ def config_from_yaml(cls, path: str | os.PathLike):
         raise InputError(src, "(top level)", f"cannot be read as a config: {type(e).__name__}: "
                                              f"{e} (keys must be names)") from None
     return config_from_json(cls, {} if doc is None else doc, src, "", numbers_as_text=True)
+
+
+def first_difference(recorded: Any, current: dict) -> tuple[str, Any, Any] | None:
+    """The first setting, in sorted dotted names (``crawl.stride``), in which a recorded
+    config (nested dicts, as ``dataclasses.asdict`` gives) differs from ``current``:
+    (name, recorded value, current value), "(none)" for a value one side lacks; None when
+    they agree.  A recorded value that is not a dict differs as a whole (name "")."""
+    if not isinstance(recorded, dict):
+        return "", recorded, current
+    a, b = _flat(recorded), _flat(current)
+    for k in sorted(set(a) | set(b)):
+        if a.get(k, "(none)") != b.get(k, "(none)"):
+            return k, a.get(k, "(none)"), b.get(k, "(none)")
+    return None
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+    return out
+

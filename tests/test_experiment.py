@@ -519,10 +519,10 @@ def test_reproduce_protocol_wiring(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(collect, "collect_oracle_demonstrations", fake_collect)
     monkeypatch.setattr(eio, "save_demos", fake_save)
-    monkeypatch.setattr(eio, "load_demos", lambda p: ["demo"] * 29)
+    monkeypatch.setattr(eio, "load_demos", lambda p: _stub_demos())
     monkeypatch.setattr(lm, "train", lambda demos, config, source=None: "model")
     monkeypatch.setattr(lm, "save_model", fake_save)
-    monkeypatch.setattr(lm, "load_model", lambda p: "model")
+    monkeypatch.setattr(lm, "load_model", lambda p: _stub_model())
     monkeypatch.setattr("footdrake.learning.commands.summary_lines", lambda m: ["stub"])
     monkeypatch.setattr(cmd, "evaluate", fake_evaluate)
 
@@ -545,6 +545,107 @@ def test_reproduce_protocol_wiring(tmp_path, monkeypatch, capsys):
     assert cmd.run_reproduce_command(args) == 0
     assert "collect" not in calls and "evaluate" in calls
     assert "reusing" in capsys.readouterr().out
+
+
+def _stub_demos(sim=None):
+    """29 stand-in demonstrations that record the settings of ``sim`` (default: defaults)."""
+    from footdrake.sim.config import SimConfig
+
+    class Demos(types.SimpleNamespace):
+        def __len__(self):
+            return 29
+
+    sim = sim or SimConfig()
+    return Demos(crawl=sim.crawl, candidates=sim.candidates, perception=sim.perception)
+
+
+def _stub_model(sim=None, train=None):
+    """A stand-in model recording the settings it was made with, as a trained one does."""
+    from footdrake.learning.model import TrainConfig
+    from footdrake.sim.config import SimConfig
+
+    sim, cfg = sim or SimConfig(), train or TrainConfig()
+    scalars = {k: getattr(cfg, k) for k in ("ranking_C", "gamma", "alpha", "beta",
+                                            "n_suboptimal", "seed", "solver")}
+    return types.SimpleNamespace(crawl=sim.crawl, candidates=sim.candidates,
+                                 perception=sim.perception, template_config=cfg.templates,
+                                 feature_config=cfg.features, reward_weights=cfg.reward,
+                                 gamma=cfg.gamma, info={"train_config": scalars})
+
+
+def test_reproduce_config_reaches_every_stage_and_guards_what_it_reuses(tmp_path, monkeypatch):
+    """--config and --train-config go to the demonstrations, the training and the runs; a
+    rerun into the same --out with other settings is refused, naming the file and field."""
+    import footdrake.experiment.commands as cmd
+    import footdrake.experts.collect as collect
+    import footdrake.experts.io as eio
+    import footdrake.learning.model as lm
+    from footdrake.io import config_from_yaml
+    from footdrake.learning.model import TrainConfig
+    from footdrake.sim.config import SimConfig
+
+    sim_yaml, train_yaml = tmp_path / "sim.yaml", tmp_path / "train.yaml"
+    sim_yaml.write_text("crawl: {stride: 0.08}\ncandidates: {grid_x: 11}\n")
+    train_yaml.write_text("alpha: 0.01\n")
+    sim = config_from_yaml(SimConfig, sim_yaml)
+    calls = {}
+
+    def fake_collect(terrains, count, seed, **kw):
+        calls["collect"] = kw
+        return "demos"
+
+    def fake_train(demos, config, source=None):
+        calls["train"] = config
+        return "model"
+
+    def fake_evaluate(**kw):
+        calls["evaluate"] = kw
+        Path(kw["out_dir"], "tables.md").write_text("tables\n")
+        return {"config": {}, "rows": []}
+
+    def touch(obj, path):
+        Path(path).write_text("{}")
+
+    monkeypatch.setattr(collect, "collect_oracle_demonstrations", fake_collect)
+    monkeypatch.setattr(eio, "save_demos", touch)
+    monkeypatch.setattr(lm, "train", fake_train)
+    monkeypatch.setattr(lm, "save_model", touch)
+    monkeypatch.setattr("footdrake.learning.commands.summary_lines", lambda m: [])
+    monkeypatch.setattr(cmd, "evaluate", fake_evaluate)
+    out = tmp_path / "rep"
+    args = types.SimpleNamespace(out=str(out), jobs=1, runs=1, no_progress=True,
+                                 config=str(sim_yaml), train_config=str(train_yaml))
+    assert cmd.run_reproduce_command(args) == 0
+    assert calls["collect"]["crawl"].stride == 0.08, "the oracle did not get --config's crawl"
+    assert calls["collect"]["candidate_config"].grid_x == 11
+    assert calls["train"].alpha == 0.01, "training did not get --train-config"
+    assert calls["evaluate"]["sim"] == sim, "the runs did not get --config"
+
+    # Rerun: the files on disk now say what they were made with.
+    monkeypatch.setattr(eio, "load_demos", lambda p: _stub_demos(sim))
+    monkeypatch.setattr(lm, "load_model",
+                        lambda p: _stub_model(sim, config_from_yaml(TrainConfig, train_yaml)))
+    calls.clear()
+    assert cmd.run_reproduce_command(args) == 0
+    assert "collect" not in calls and "train" not in calls, "same settings: files reused"
+    for change, path, field in [({"config": None}, "demos.json", "candidates.grid_x"),
+                                ({"train_config": None}, "model.json", "alpha")]:
+        with pytest.raises(InputError) as e:
+            cmd.run_reproduce_command(types.SimpleNamespace(**{**vars(args), **change}))
+        assert e.value.source == str(out / path) and e.value.field == field, \
+            f"expected {path}: {field}, got {e.value}"
+        assert "use another --out" in e.value.message
+
+
+def test_reproduce_cli_refuses_a_bad_config_before_any_work(run_cli, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("crawl: {strid: 0.1}\n")
+    out = tmp_path / "rep"
+    for option in ("--config", "--train-config"):
+        p = run_cli("reproduce", "--out", out, option, bad, "--no-progress")
+        assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+        assert f"{bad}: crawl" in p.stderr and "unknown key" in p.stderr, p.stderr
+        assert not out.exists(), "a refused reproduce made its --out folder"
 
 
 def test_evaluate_cli_config_reaches_the_runs_and_the_summary(run_cli, tmp_path):

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import time
+from dataclasses import asdict
 from pathlib import Path
 
+from footdrake.errors import InputError
 from footdrake.experiment.evaluate import OUTPUT_FILES, TEST_TERRAINS, evaluate
-from footdrake.io import check_output_dir, config_option, reported_as
+from footdrake.io import check_output_dir, config_option, first_difference, reported_as
 from footdrake.sim.config import SimConfig
 
 # The paper's protocol (section IV.B-C, DESIGN.md section 4).
@@ -56,15 +58,20 @@ def run_reproduce_command(args) -> int:
     3. evaluation of proposed, lee2006, ranking, expert and nominal on terrain1-4,
        ``--runs`` runs each (run k uses seed k), with ``--jobs`` workers.
 
-    A rerun with the same ``--out`` reuses demos.json and model.json if present and
-    resumes the evaluation (see ``evaluate``).
+    ``--config SIM.yaml`` (a SimConfig) sets what every stage walks with: the oracle
+    demonstrates with its crawl, candidate grid and perception, and the runs use all of
+    it; ``--train-config TRAIN.yaml`` (a TrainConfig) sets the training.  A rerun with the
+    same ``--out`` reuses demos.json and model.json if present, once they are checked to
+    have been made with these settings, and resumes the evaluation (see ``evaluate``).
     """
     from footdrake.experts.collect import collect_oracle_demonstrations
     from footdrake.experts.io import load_demos, save_demos
     from footdrake.learning.commands import summary_lines
-    from footdrake.learning.model import TrainConfig, save_model, train
+    from footdrake.learning.model import TrainConfig, load_model, save_model, train
     from footdrake.terrain.builtin import resolve_terrain, training_terrain_names
 
+    sim = config_option(SimConfig, getattr(args, "config", None))
+    train_config = config_option(TrainConfig, getattr(args, "train_config", None))
     out = Path(args.out)
     check_output_dir("--out", out)
     with reported_as("--out", out):
@@ -72,27 +79,36 @@ def run_reproduce_command(args) -> int:
     demos_path, model_path = out / "demos.json", out / "model.json"
     progress = not args.no_progress
     t_start = time.perf_counter()
+    walked = _walk_settings(sim)
 
     names = list(training_terrain_names())
     if demos_path.exists():
         t0 = _stage(1, 3, f"demonstrations: reusing {demos_path}")
         demos = load_demos(demos_path)
+        _check_reused(demos_path, _walk_settings(demos), walked, "--config")
         _done(t0, f"{len(demos)} demonstrations loaded")
     else:
         t0 = _stage(1, 3, f"demonstrations: {REPRODUCE_DEMONSTRATIONS} oracle choices on "
                           f"the training terrains {', '.join(names)}")
         demos = collect_oracle_demonstrations(
             [resolve_terrain(n, option="--terrains") for n in names],
-            count=REPRODUCE_DEMONSTRATIONS, seed=REPRODUCE_DEMO_SEED)
+            count=REPRODUCE_DEMONSTRATIONS, seed=REPRODUCE_DEMO_SEED, crawl=sim.crawl,
+            candidate_config=sim.candidates, perception=sim.perception)
         save_demos(demos, demos_path)
         _done(t0, f"{len(demos)} demonstrations -> {demos_path}")
 
     if model_path.exists():
         t0 = _stage(2, 3, f"training: reusing {model_path}")
+        model = load_model(model_path)
+        _check_reused(model_path, _walk_settings(model), walked, "--config")
+        trained = _training_settings(model)
+        _check_reused(model_path, trained,
+                      {k: v for k, v in asdict(train_config).items() if k in trained},
+                      "--train-config")
         _done(t0, "model reused (evaluate checks it before the runs)")
     else:
         t0 = _stage(2, 3, "training: templates, ranking (eq. 6) and value functions (eq. 7)")
-        model = train(demos, TrainConfig(), source=str(demos_path))
+        model = train(demos, train_config, source=str(demos_path))
         save_model(model, model_path)
         for line in summary_lines(model):
             print(f"      {line}")
@@ -103,7 +119,7 @@ def run_reproduce_command(args) -> int:
                       f"{args.jobs} job(s)")
     evaluate(model=str(model_path), terrains=TEST_TERRAINS, policies=REPRODUCE_POLICIES,
              runs=args.runs, seed=REPRODUCE_EVAL_SEED, jobs=args.jobs, html_dir=None,
-             out_dir=out, max_sim_time=None, progress=progress)
+             out_dir=out, max_sim_time=None, progress=progress, sim=sim)
     _done(t0, f"{len(TEST_TERRAINS) * len(REPRODUCE_POLICIES) * args.runs} runs")
 
     print((out / "tables.md").read_text(encoding="utf-8"), end="")
@@ -111,3 +127,30 @@ def run_reproduce_command(args) -> int:
           f"{', '.join(str(out / f) for f in OUTPUT_FILES)} and {out / 'runs'}/")
     print(f"reproduce: wall time {time.perf_counter() - t_start:.1f} s")
     return 0
+
+
+def _walk_settings(made) -> dict:
+    """The crawl, candidate grid and perception of a SimConfig, or those that a DemoSet or
+    Model records it was made with, as one dict."""
+    return {"crawl": asdict(made.crawl), "candidates": asdict(made.candidates),
+            "perception": asdict(made.perception)}
+
+
+def _training_settings(model) -> dict:
+    """The TrainConfig settings a model records (its feature and reward settings, gamma,
+    and the training report's scalars), keyed as TrainConfig's fields."""
+    recorded = dict(model.info.get("train_config", {})) if isinstance(model.info, dict) else {}
+    recorded.update(templates=asdict(model.template_config),
+                    features=asdict(model.feature_config),
+                    reward=asdict(model.reward_weights), gamma=model.gamma)
+    return recorded
+
+
+def _check_reused(path: Path, recorded: dict, wanted: dict, option: str) -> None:
+    """Refuses to reuse ``path`` when it was made with other settings than this run's."""
+    diff = first_difference(recorded, wanted)
+    if diff is not None:
+        name, was, now = diff
+        raise InputError(str(path), name, f"made with {was!r}, but this reproduction has "
+                                          f"{now!r} ({option}); use another --out or delete "
+                                          f"{path.name}")

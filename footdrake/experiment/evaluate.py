@@ -36,6 +36,7 @@ from footdrake.io import (
     check_format,
     check_output_dir,
     file_sha256,
+    first_difference,
     load_json,
     reported_as,
 )
@@ -267,19 +268,13 @@ def _default_sim_dict() -> dict:
 def _config_difference(recorded, current: dict) -> str:
     """The first setting in which a recorded SimConfig (a dict, or not one) differs from
     this evaluation's, as text: "crawl.stride = 0.1 but this evaluation has 0.12"."""
-    def flat(d, prefix=""):
-        out = {}
-        for k, v in d.items():
-            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
-        return out
-
-    if not isinstance(recorded, dict):
-        return f"{recorded!r}, not a SimConfig"
-    a, b = flat(recorded), flat(current)
-    for k in sorted(set(a) | set(b)):
-        if a.get(k, "(none)") != b.get(k, "(none)"):
-            return f"{k} = {a.get(k, '(none)')!r} but this evaluation has {b.get(k, '(none)')!r}"
-    return "another SimConfig"
+    diff = first_difference(recorded, current)
+    if diff is None:
+        return "another SimConfig"
+    name, was, now = diff
+    if not name:
+        return f"{was!r}, not a SimConfig"
+    return f"{name} = {was!r} but this evaluation has {now!r}"
 
 
 def evaluate(
