@@ -504,6 +504,20 @@ def test_train_rejects_a_demo_whose_choice_is_unreachable(demos):
     assert e.value.source == "demos.json" and e.value.field == "demonstrations[0].chosen"
 
 
+def test_train_refuses_demonstrations_too_large_for_the_machine(demos, model, monkeypatch):
+    # Memory grows with the square of the demonstrations; past what is free the kernel
+    # would kill the fit without a word, so train says so first.
+    info = model.info["ranking"]
+    need = M.eq6_memory_bytes(info["pairs"], info["features"])
+    monkeypatch.setattr(M, "available_memory_bytes", lambda: need - 1)
+    with pytest.raises(InputError) as e:
+        M.train(demos, source="demos.json")
+    assert (e.value.source, e.value.field) == ("demos.json", "demonstrations")
+    assert f"{info['pairs']} pairs x {info['features']} features" in e.value.message, e.value
+    monkeypatch.setattr(M, "available_memory_bytes", lambda: None)  # not Linux: no check
+    assert M.train(demos).info["ranking"]["pairs"] == info["pairs"]
+
+
 # ----------------------------------------------------------------------------- model file
 
 def test_model_round_trip(tmp_path, demos, model):

@@ -510,6 +510,9 @@ def train(demoset: DemoSet, config: TrainConfig | None = None,
     # The feature matrices are made one demonstration at a time as the differences are
     # taken (a generator): together they are as large as the differences themselves.
     reach = [np.flatnonzero(c.reachable) for c in ctx]
+    _check_eq6_memory(sum(max(len(idx) - 1, 0) for idx in reach),
+                      len(LINEAR_FEATURE_NAMES) + len(FOOTHOLD_FEATURE_NAMES) + len(library),
+                      source)
     chosen = [int(np.searchsorted(idx, c.chosen)) for c, idx in zip(ctx, reach, strict=True)]
     feats = (ranking_features(c.next_states.take(idx), c.p_WF[idx], c.p_nominal, c.goal_xy,
                               c.height_map, cfg.features, cfg.templates, library)
@@ -565,6 +568,36 @@ def train(demoset: DemoSet, config: TrainConfig | None = None,
                  template_config=cfg.templates, feature_config=cfg.features,
                  reward_weights=cfg.reward, crawl=demoset.crawl, candidates=demoset.candidates,
                  perception=demoset.perception, info=_jsonable(info))
+
+
+def eq6_memory_bytes(pairs: int, features: int) -> int:
+    """Peak memory of the eq. 6 fit [bytes]: the mirrored data set X (2 pairs x features
+    doubles) and LIBLINEAR's two copies of it, by rows and by columns (16 bytes an entry).
+    Measured: 14.1 GB at 9353 pairs x 18953 features (116 demonstrations), 14.2 estimated."""
+    return 2 * pairs * features * (8 + 2 * 16)
+
+
+def available_memory_bytes() -> int | None:
+    """Memory the system can still give [bytes] (Linux: MemAvailable + SwapFree of
+    /proc/meminfo), or None where that cannot be read."""
+    try:
+        fields = dict(line.split(":", 1) for line in
+                      Path("/proc/meminfo").read_text().splitlines() if ":" in line)
+        return sum(int(fields[k].split()[0]) * 1024 for k in ("MemAvailable", "SwapFree"))
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def _check_eq6_memory(pairs: int, features: int, source: str) -> None:
+    # Both sizes grow with the demonstrations, so memory grows with their square; past
+    # what the machine has, the fit would be killed by the kernel minutes in, without a
+    # word.  Refused before the data set is built.
+    need, free = eq6_memory_bytes(pairs, features), available_memory_bytes()
+    if free is not None and need > free:
+        raise InputError(source, "demonstrations",
+                         f"training would need about {need / 1e9:.1f} GB for the eq. 6 data set "
+                         f"({pairs} pairs x {features} features), more than the "
+                         f"{free / 1e9:.1f} GB this machine has free; use fewer demonstrations")
 
 
 def fit_eq7(demoset: DemoSet, templates: TemplateLibrary | None,
