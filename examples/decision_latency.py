@@ -25,10 +25,16 @@ Instruction counts, which a noisy machine does not change (about 2 minutes)::
 ``--callgrind`` replays the walk's decisions once, then once more each inside
 ``functools.reduce``, which ``--toggle-collect`` makes the only code counted: the total
 divided by the printed number of decisions is the instructions per decision.
+
+``--parts`` replays the walk's decisions after a step of physics, as 4., with a timer
+around each of the decision's main functions (module attributes replaced by timed
+wrappers; nested ones count inside their callers too) and prints their medians.
 """
 
 import argparse
+import collections
 import functools
+import importlib
 import time
 
 import numpy as np
@@ -78,12 +84,49 @@ def walking_simulator(sim, terrain, policy, height_map, seed=0):
     return walk, simulator
 
 
+PARTS = (
+    ("footdrake.planning.candidates", "nominal_foothold_xy"),
+    ("footdrake.planning.candidates", "transition"),
+    ("footdrake.planning.transition", "body_pose_for_step"),
+    ("footdrake.planning.candidates", "_swing_body_pose"),
+    ("footdrake.planning.candidates", "points_in_body"),
+    ("footdrake.planning.candidates", "leg_ik"),
+    ("footdrake.learning.policies", "reward"),
+    ("footdrake.planning.reward", "leg_reachable"),
+    ("footdrake.planning.reward", "step_edge_distance"),
+    ("footdrake.learning.policies", "linear_features"),
+    ("footdrake.learning.policies", "template_scores"),
+)
+"""(module, function) pairs that --parts times, as the module that calls them names them."""
+
+
+def timed_parts(parts=PARTS):
+    """Replaces each function of ``parts`` by a timed wrapper; returns the dict that
+    accumulates their seconds (cleared by the caller before each decision)."""
+    spent = collections.defaultdict(float)
+    for module_name, name in parts:
+        module = importlib.import_module(module_name)
+        f, label = getattr(module, name), f"{module_name.rsplit('.', 1)[-1]}.{name}"
+
+        def timed(*a, _f=f, _label=label, **k):
+            t0 = time.perf_counter()
+            try:
+                return _f(*a, **k)
+            finally:
+                spent[_label] += time.perf_counter() - t0
+
+        setattr(module, name, timed)
+    return spent
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--terrain", default="terrain1")
     p.add_argument("--time", type=float, default=20.0, help="simulated seconds of the walk")
     p.add_argument("--callgrind", action="store_true",
                    help="only replay the decisions for callgrind (see the docstring)")
+    p.add_argument("--parts", action="store_true",
+                   help="only time the decision's main functions after physics (docstring)")
     args = p.parse_args()
     sim, terrain = SimConfig(), resolve_terrain(args.terrain)
     model = load_model(default_model_path())
@@ -109,6 +152,23 @@ def main():
             for s in policy.states:
                 functools.reduce(lambda _, __, s=s: decide(s), [0], None)
             print(f"{len(policy.states)} decisions replayed inside functools.reduce")
+            return
+        if args.parts:
+            _, between = walking_simulator(sim, terrain, NominalPolicy(), hm)
+            spent, per_decision = timed_parts(), collections.defaultdict(list)
+            for s in policy.states:
+                between.AdvanceTo(between.get_context().get_time() + sim.crawl.step_duration)
+                spent.clear()
+                c_ms, choice_ms = decide(s)
+                per_decision["candidates (make_candidates)"].append(c_ms)
+                per_decision["choice (policy.choose)"].append(choice_ms)
+                for label, seconds in spent.items():
+                    per_decision[label].append(seconds * 1e3)
+            n = len(policy.states)
+            print(f"{n} decisions of `proposed` on {args.terrain}, each after a step of "
+                  f"physics; median ms over the decisions that call each part:")
+            for label, ms in sorted(per_decision.items(), key=lambda kv: -np.median(kv[1])):
+                print(f"  {label:34s} {np.median(ms):7.3f}  ({len(ms)} of {n})")
             return
         in_walk = np.array(walk.planner.latencies) * 1e3
         choice = np.array(policy.choice_ms)

@@ -45,3 +45,17 @@ def test_decision_latency_example_replays_for_callgrind(tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     n = int(p.stdout.split()[0])
     assert n > 0 and "functools.reduce" in p.stdout, p.stdout
+
+
+def test_decision_latency_example_times_the_parts(tmp_path):
+    p = _run("decision_latency.py", "--time", 2.5, "--parts", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    ms = {}
+    for line in p.stdout.splitlines()[1:]:
+        label, value = line.split("  (")[0].rsplit(maxsplit=1)
+        ms[label.strip()] = float(value)
+    assert {"candidates (make_candidates)", "choice (policy.choose)", "policies.reward",
+            "candidates.leg_ik"} <= set(ms), p.stdout
+    assert ms["policies.reward"] < ms["choice (policy.choose)"], \
+        f"the reward is part of the choice, so it must take less than the choice: {ms}"
+    assert ms["candidates.leg_ik"] < ms["candidates (make_candidates)"], ms
