@@ -59,3 +59,20 @@ def test_decision_latency_example_times_the_parts(tmp_path):
     assert ms["policies.reward"] < ms["choice (policy.choose)"], \
         f"the reward is part of the choice, so it must take less than the choice: {ms}"
     assert ms["candidates.leg_ik"] < ms["candidates (make_candidates)"], ms
+
+
+def test_stuck_falls_example_splits_the_falls(tmp_path):
+    # Three feet on an 8 cm block, the fourth below it: every fall is a stuck re-placement
+    # (as in tests/test_walk.py); flat ground has none.
+    terrain = tmp_path / "straddle.json"
+    terrain.write_text(json.dumps({
+        "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],
+        "boxes": [{"center": [0.15, 0.25, 0.04], "size": [0.9, 0.5, 0.08]},
+                  {"center": [0.3, -0.25, 0.04], "size": [0.6, 0.5, 0.08]}]}))
+    p = _run("stuck_falls.py", "--terrains", terrain, "flat", "--policies", "nominal",
+             "--runs", 1, "--max-sim-time", 4, "--jobs", 1, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = {line.split()[0]: line.split()[1:] for line in p.stdout.splitlines()[2:4]}
+    falls, stuck, tips = (int(w.strip("/")) for w in rows[str(terrain)][:5:2])
+    assert falls >= 1 and stuck == falls and tips == 0, f"straddle start: {p.stdout}"
+    assert [int(w.strip("/")) for w in rows["flat"][:5:2]] == [0, 0, 0], p.stdout
