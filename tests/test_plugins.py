@@ -1,6 +1,7 @@
 """Your own policy: plugin policies named MODULE:FACTORY or FILE.py:FACTORY, from the
 registry to a walk in the simulator and an evaluation on the command line."""
 
+import dataclasses
 import json
 import pickle
 import textwrap
@@ -229,3 +230,40 @@ def test_evaluate_refuses_two_plugins_with_one_file_name(tmp_path):
         ["flat__my_policies.Counting__seed0"]
     with pytest.raises(InputError, match="same file name"):
         plan_runs(["flat"], specs, 1, 0)
+
+
+def test_dead_end_veto_example_skips_a_first_choice_that_leads_nowhere(monkeypatch):
+    # The example ranks as eq. 4 does and takes the first candidate after which the next
+    # leg still has a reachable foothold: made to see a dead end after the value policy's
+    # own choice, it must take the runner-up; seeing none, the value policy's choice.
+    from footdrake.planning.candidates import make_candidates
+    from footdrake.planning.transition import initial_state
+    from footdrake.sim.diagram import standing_pose
+    from footdrake.terrain.builtin import get_builtin
+
+    sim, terrain = SimConfig(), get_builtin("train_stairs_0")
+    veto = plugin_factory(str(EXAMPLE.with_name("dead_end_veto_policy.py")) + ":Proposed",
+                          "--policy")(sim=sim)
+    hm = sim.perception.perceive(terrain, 0)
+    pose = standing_pose(terrain, np.asarray(terrain.start, float), 0.0, sim)
+    state = initial_state(pose.p_WF, 0.0, sim.crawl, 0)
+    cands = make_candidates(state, hm, sim.crawl, sim.candidates)
+    goal = np.asarray(terrain.goal, float)
+    scores = veto.value_policy.scores(state, cands, hm, goal)
+    ok = np.flatnonzero(cands.reachable)
+    first, second = ok[np.argsort(-scores[ok], kind="stable")][:2]
+    assert veto.choose(state, cands, hm, goal) == first == veto.value_policy.choose(
+        state, cands, hm, goal), "no dead end ahead: the value policy's own choice"
+
+    module = __import__("sys").modules[type(veto).__module__]
+    real = module.candidates_with_recovery
+
+    def dead_end_after_first(feet, yaw, leg, problem):
+        s, c = real(feet, yaw, leg, problem)
+        if np.allclose(feet, cands.next_states[int(first)].p_WF):
+            c = dataclasses.replace(c, reachable=np.zeros_like(c.reachable))
+        return s, c
+
+    monkeypatch.setattr(module, "candidates_with_recovery", dead_end_after_first)
+    assert veto.choose(state, cands, hm, goal) == second, "the dead end was not skipped"
+    assert veto.vetoed == 1
