@@ -335,6 +335,15 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     assert fake_sim == [], "an old record without 'sim' counts as made with the defaults"
     with pytest.raises(InputError, match="config.sim"):
         _eval(out2, sim=sim)
+    # So does one written before a setting existed: the setting counts as its default.
+    doc["config"]["sim"] = asdict(SimConfig())
+    del doc["config"]["sim"]["recovery_spacing_scale"], doc["config"]["sim"]["crawl"]["stride"]
+    path.write_text(json.dumps(doc))
+    _eval(out2)
+    assert fake_sim == [], "a record lacking a newer setting counts as made with its default"
+    with pytest.raises(InputError, match=r"recovery_spacing_scale = 1\.0 but this evaluation "
+                                         r"has 2\.0"):
+        _eval(out2, sim=SimConfig(recovery_spacing_scale=2.0))
 
 
 def test_evaluate_html_dir_one_recording_per_run(tmp_path, fake_sim):

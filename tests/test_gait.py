@@ -125,3 +125,33 @@ def test_margin_wider_than_the_inradius_puts_the_body_at_the_incentre():
         xy = np.reshape(body_xy_in_support(p_WF, 0, 0.05), 2)
         np.testing.assert_allclose(xy, [0.01, 0.01], atol=1e-12, err_msg=(
             "with the margin above the inradius the body goes to the incentre"))
+
+
+def test_recovery_tries_a_wider_grid_only_when_asked():
+    # Feet scattered on flat ground so that, for the LF leg, no candidate of the 6 mm grid
+    # is reachable even without stability margin, while the 12 mm grid has some (found by
+    # a seeded random search over such stances).
+    from dataclasses import replace
+
+    from footdrake.planning.step_planner import candidates_with_recovery
+    from footdrake.sim.config import SimConfig
+
+    sim = SimConfig()
+    flat = Terrain("flat", (0.0, 0.0), (2.0, 0.0), ())
+    hm = replace(sim.perception, noise_std=0.0).perceive(flat, 0)
+    feet = np.array([[0.104, 0.121, 0.0], [0.147, -0.061, 0.0], [-0.188, 0.051, 0.0],
+                     [-0.083, -0.082, 0.0]])
+    base = PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates)
+    _, c = candidates_with_recovery(feet, 0.0, 0, base)
+    assert not c.reachable.any(), "the stance was meant to be stuck on the default grid"
+    _, wide = candidates_with_recovery(feet, 0.0, 0, replace(base, recovery_spacing_scale=2.0))
+    assert wide.reachable.sum() >= 8, f"the wider grid offers {wide.reachable.sum()} footholds"
+    step = np.diff(wide.p_WF[:2, :2], axis=0)
+    assert np.linalg.norm(step) == pytest.approx(2 * sim.candidates.spacing_x, rel=1e-6), \
+        "the retry's grid is not twice as wide"
+    # A stance with reachable footholds never gets the wider grid.
+    ok_feet = np.array([[0.13, 0.1, 0.0], [0.1, -0.1, 0.0], [-0.11, 0.1, 0.0],
+                        [-0.14, -0.1, 0.0]])
+    _, a = candidates_with_recovery(ok_feet, 0.0, 0, base)
+    _, b = candidates_with_recovery(ok_feet, 0.0, 0, replace(base, recovery_spacing_scale=2.0))
+    assert a.reachable.any() and np.array_equal(a.p_WF, b.p_WF)

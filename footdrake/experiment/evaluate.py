@@ -242,8 +242,11 @@ def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> d
                          f"{cfg.get('policy')!r} seed {cfg.get('seed')!r}, not "
                          f"{spec.terrain!r} {spec.policy!r} {spec.seed}")
     for key in _CHECKED_CONFIG:
-        # Records from before the SimConfig was recorded were made with the defaults.
+        # Records from before the SimConfig was recorded were made with the defaults, and
+        # so were those from before one of its settings existed.
         recorded = cfg.get(key, _default_sim_dict() if key == "sim" else None)
+        if key == "sim" and isinstance(recorded, dict):
+            recorded = _with_defaults(recorded, _default_sim_dict())
         if recorded != run_config[key]:
             if key == "sim":
                 diff = _config_difference(recorded, run_config[key])
@@ -257,6 +260,17 @@ def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> d
     if problem is not None:
         raise InputError(src, *problem)
     return {k: record[k] for k in RECORD_KEYS}
+
+
+def _with_defaults(recorded: dict, defaults: dict) -> dict:
+    """``recorded`` with the keys it lacks taken from ``defaults``, section by section."""
+    out = dict(recorded)
+    for k, v in defaults.items():
+        if k not in out:
+            out[k] = v
+        elif isinstance(v, dict) and isinstance(out[k], dict):
+            out[k] = _with_defaults(out[k], v)
+    return out
 
 
 def _default_sim_dict() -> dict:

@@ -53,6 +53,8 @@ class PlanningProblem:
     candidates: CandidateConfig
     max_yaw_rate: float = 0.08
     """Largest heading change per step [rad]: the crawl turns toward the goal gently."""
+    recovery_spacing_scale: float = 1.0
+    """SimConfig.recovery_spacing_scale: the last retry's wider grid (1: none)."""
 
 
 def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
@@ -76,6 +78,7 @@ RECOVERY_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
 """Fractions of the crawl's stability margin tried in turn when no candidate is reachable."""
 
 
+
 def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: PlanningProblem):
     """The planning state and its candidates for ``leg``.
 
@@ -83,7 +86,10 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     pose that keeps the full stability margin may put every candidate out of reach, and
     the crawl would stall there for good.  Then the margin is traded for reach: it is
     halved, then dropped, until some candidate is reachable (the robot is still statically
-    stable, inside its support triangle, just with less margin).
+    stable, inside its support triangle, just with less margin).  Still without one, and
+    with ``problem.recovery_spacing_scale`` > 1, the grid is tried once more that much
+    wider: a foot left behind can put the whole nominal grid out of reach while a wider
+    one still offers footholds (5 of 23 such states on the training terrains, README).
     """
     for fraction in RECOVERY_MARGIN_FRACTIONS:
         crawl = problem.crawl if fraction == 1.0 else replace(
@@ -91,8 +97,14 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
         state = initial_state(feet, yaw, crawl, leg)
         candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
         if candidates.reachable.any():
-            break
-    return state, candidates
+            return state, candidates
+    scale, grid = problem.recovery_spacing_scale, problem.candidates
+    if scale == 1.0:
+        return state, candidates
+    wide = replace(grid, spacing_x=min(scale * grid.spacing_x, 0.1),
+                   spacing_y=min(scale * grid.spacing_y, 0.1))
+    wider = make_candidates(state, problem.height_map, crawl, wide)
+    return state, (wider if wider.reachable.any() else candidates)
 
 
 def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolicy,

@@ -70,10 +70,16 @@ class SimConfig:
     """Standing time before the first step and after a re-placement [s]."""
     check_period: float = 0.1
     """How often the run loop checks for the goal and for falls [s]."""
+    recovery_spacing_scale: float = 1.0
+    """When no candidate is reachable even without stability margin, the planner tries the
+    grid once more with its spacing scaled by this before the robot counts as stuck
+    (planning/step_planner.candidates_with_recovery); 1 (the default, the experiment's)
+    does not.  2 cut proposed's falls by a fifth on the training terrains (README)."""
 
     def __post_init__(self):
         check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
-                            "check_period": (0, 10, "open")})
+                            "check_period": (0, 10, "open"),
+                            "recovery_spacing_scale": (1, 10)})
         from footdrake.control.ik_system import FootIKSolver  # pydrake: imported late
 
         check_choice(self, "ik_solver", FootIKSolver.SOLVERS)

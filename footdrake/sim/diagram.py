@@ -130,7 +130,8 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
     model = AddQuadruped(plant, pc)
     plant.Finalize()
     problem = PlanningProblem(height_map, np.asarray(goal_xy, float), config.crawl,
-                              config.candidates)
+                              config.candidates,
+                              recovery_spacing_scale=config.recovery_spacing_scale)
     planner = builder.AddNamedSystem(
         "foothold_planner",
         FootholdPlanner(plant, model, policy, problem,
