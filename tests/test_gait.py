@@ -155,3 +155,28 @@ def test_recovery_tries_a_wider_grid_only_when_asked():
     _, a = candidates_with_recovery(ok_feet, 0.0, 0, base)
     _, b = candidates_with_recovery(ok_feet, 0.0, 0, replace(base, recovery_spacing_scale=2.0))
     assert a.reachable.any() and np.array_equal(a.p_WF, b.p_WF)
+
+
+def test_recovery_lowers_the_body_only_when_asked():
+    # The stuck stance above: with the body 1 cm lower (the first half of a 2 cm drop)
+    # the legs bend more and the far-spread feet come back into reach.
+    from dataclasses import replace
+
+    from footdrake.planning.step_planner import candidates_with_recovery
+    from footdrake.sim.config import SimConfig
+
+    sim = SimConfig()
+    flat = Terrain("flat", (0.0, 0.0), (2.0, 0.0), ())
+    hm = replace(sim.perception, noise_std=0.0).perceive(flat, 0)
+    feet = np.array([[0.104, 0.121, 0.0], [0.147, -0.061, 0.0], [-0.188, 0.051, 0.0],
+                     [-0.083, -0.082, 0.0]])
+    base = PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates)
+    state, c = candidates_with_recovery(feet, 0.0, 0, base)
+    assert not c.reachable.any()
+    low, c = candidates_with_recovery(feet, 0.0, 0, replace(base, recovery_body_drop=0.02))
+    assert c.reachable.sum() >= 10, f"a lower body reaches {c.reachable.sum()} footholds"
+    assert low.p_WB[2] == pytest.approx(state.p_WB[2] - 0.01, abs=1e-9), \
+        "the first retry lowers the body by half the drop"
+    assert SimConfig(recovery_body_drop=0.02).recovery_body_drop == 0.02
+    with pytest.raises(ValueError, match="recovery_body_drop"):
+        SimConfig(recovery_body_drop=0.1)

@@ -75,11 +75,16 @@ class SimConfig:
     grid once more with its spacing scaled by this before the robot counts as stuck
     (planning/step_planner.candidates_with_recovery); 1 (the default, the experiment's)
     does not.  2 cut proposed's falls by a fifth on the training terrains (README)."""
+    recovery_body_drop: float = 0.0
+    """When no candidate is reachable even without stability margin, the planner lowers
+    the body by half of this, then all of it [m], before the wider grid and before the
+    robot counts as stuck; 0 (the default, the experiment's) does not."""
 
     def __post_init__(self):
         check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
                             "check_period": (0, 10, "open"),
-                            "recovery_spacing_scale": (1, 10)})
+                            "recovery_spacing_scale": (1, 10),
+                            "recovery_body_drop": (0, 0.05)})
         from footdrake.control.ik_system import FootIKSolver  # pydrake: imported late
 
         check_choice(self, "ik_solver", FootIKSolver.SOLVERS)

@@ -131,7 +131,8 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
     plant.Finalize()
     problem = PlanningProblem(height_map, np.asarray(goal_xy, float), config.crawl,
                               config.candidates,
-                              recovery_spacing_scale=config.recovery_spacing_scale)
+                              recovery_spacing_scale=config.recovery_spacing_scale,
+                              recovery_body_drop=config.recovery_body_drop)
     planner = builder.AddNamedSystem(
         "foothold_planner",
         FootholdPlanner(plant, model, policy, problem,
