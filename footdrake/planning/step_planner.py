@@ -80,7 +80,6 @@ RECOVERY_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
 """Fractions of the crawl's stability margin tried in turn when no candidate is reachable."""
 
 
-
 def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: PlanningProblem):
     """The planning state and its candidates for ``leg``.
 

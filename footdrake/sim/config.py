@@ -78,7 +78,8 @@ class SimConfig:
     recovery_body_drop: float = 0.0
     """When no candidate is reachable even without stability margin, the planner lowers
     the body by half of this, then all of it [m], before the wider grid and before the
-    robot counts as stuck; 0 (the default, the experiment's) does not."""
+    robot counts as stuck; 0 (the default, the experiment's) does not.  0.02 raised the
+    success of proposed and lee2006 by 20 points on the training terrains (README)."""
 
     def __post_init__(self):
         check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
