@@ -41,4 +41,5 @@ def run_walk_command(args) -> int:
 def stuck_note(stuck: int, falls: int) -> str:
     """What ``walk`` says on stderr when falls were re-placements of a stuck robot."""
     return (f"{stuck} of the {falls} falls were a stuck robot (no reachable foothold, even "
-            "without stability margin) re-placed where it stood")
+            "without stability margin) re-placed where it stood; recovery_body_drop in a "
+            "--config file lowers the body first (README, Candidates)")
