@@ -44,8 +44,7 @@ class DeadEndVetoPolicy:
         if reachable.size == 0:
             return int(np.argmax(scores))
         ranked = reachable[np.argsort(-scores[reachable], kind="stable")]
-        problem = PlanningProblem(height_map, np.asarray(goal_xy, float), self.sim.crawl,
-                                  self.sim.candidates)
+        problem = PlanningProblem.for_walk(self.sim, height_map, goal_xy)
         yaw = float(state.rpy_WB[2])
         for rank, k in enumerate(ranked[:self.depth]):
             nxt = candidates.next_states[int(k)]

@@ -1,5 +1,7 @@
 """The crawl's geometry and timing as pure functions with known answers."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -17,7 +19,13 @@ from footdrake.gait.plan import gait_targets
 from footdrake.gait.swing import swing_apex, swing_position
 from footdrake.planning.candidates import make_candidates
 from footdrake.planning.policy import NominalPolicy
-from footdrake.planning.step_planner import PlannerState, PlanningProblem, next_step, standing_plan
+from footdrake.planning.step_planner import (
+    PlannerState,
+    PlanningProblem,
+    candidates_with_recovery,
+    next_step,
+    standing_plan,
+)
 from footdrake.planning.transition import initial_state
 from footdrake.terrain.heightmap import HeightMap
 from footdrake.terrain.terrain import Box, Terrain
@@ -127,13 +135,10 @@ def test_margin_wider_than_the_inradius_puts_the_body_at_the_incentre():
             "with the margin above the inradius the body goes to the incentre"))
 
 
-def test_recovery_tries_a_wider_grid_only_when_asked():
-    # Feet scattered on flat ground so that, for the LF leg, no candidate of the 6 mm grid
-    # is reachable even without stability margin, while the 12 mm grid has some (found by
-    # a seeded random search over such stances).
-    from dataclasses import replace
-
-    from footdrake.planning.step_planner import candidates_with_recovery
+def _stuck_stance():
+    """(SimConfig, PlanningProblem on flat ground, feet): feet scattered so that, for the
+    LF leg, no candidate of the 6 mm grid is reachable even without stability margin, while
+    a 12 mm grid or a lower body has some (found by a seeded random search over stances)."""
     from footdrake.sim.config import SimConfig
 
     sim = SimConfig()
@@ -141,7 +146,11 @@ def test_recovery_tries_a_wider_grid_only_when_asked():
     hm = replace(sim.perception, noise_std=0.0).perceive(flat, 0)
     feet = np.array([[0.104, 0.121, 0.0], [0.147, -0.061, 0.0], [-0.188, 0.051, 0.0],
                      [-0.083, -0.082, 0.0]])
-    base = PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates)
+    return sim, PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates), feet
+
+
+def test_recovery_tries_a_wider_grid_only_when_asked():
+    sim, base, feet = _stuck_stance()
     _, c = candidates_with_recovery(feet, 0.0, 0, base)
     assert not c.reachable.any(), "the stance was meant to be stuck on the default grid"
     _, wide = candidates_with_recovery(feet, 0.0, 0, replace(base, recovery_spacing_scale=2.0))
@@ -158,19 +167,11 @@ def test_recovery_tries_a_wider_grid_only_when_asked():
 
 
 def test_recovery_lowers_the_body_only_when_asked():
-    # The stuck stance above: with the body 1 cm lower (the first half of a 2 cm drop)
-    # the legs bend more and the far-spread feet come back into reach.
-    from dataclasses import replace
-
-    from footdrake.planning.step_planner import candidates_with_recovery
+    # The stuck stance: with the body 1 cm lower (the first half of a 2 cm drop) the legs
+    # bend more and the far-spread feet come back into reach.
     from footdrake.sim.config import SimConfig
 
-    sim = SimConfig()
-    flat = Terrain("flat", (0.0, 0.0), (2.0, 0.0), ())
-    hm = replace(sim.perception, noise_std=0.0).perceive(flat, 0)
-    feet = np.array([[0.104, 0.121, 0.0], [0.147, -0.061, 0.0], [-0.188, 0.051, 0.0],
-                     [-0.083, -0.082, 0.0]])
-    base = PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates)
+    _, base, feet = _stuck_stance()
     state, c = candidates_with_recovery(feet, 0.0, 0, base)
     assert not c.reachable.any()
     low, c = candidates_with_recovery(feet, 0.0, 0, replace(base, recovery_body_drop=0.02))

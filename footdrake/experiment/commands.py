@@ -139,7 +139,7 @@ def _walk_settings(made) -> dict:
 def _training_settings(model) -> dict:
     """The TrainConfig settings a model records (its feature and reward settings, gamma,
     and the training report's scalars), keyed as TrainConfig's fields."""
-    recorded = dict(model.info.get("train_config", {})) if isinstance(model.info, dict) else {}
+    recorded = dict(model.info.get("train_config", {}))
     recorded.update(templates=asdict(model.template_config),
                     features=asdict(model.feature_config),
                     reward=asdict(model.reward_weights), gamma=model.gamma)

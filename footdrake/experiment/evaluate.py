@@ -242,10 +242,10 @@ def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> d
                          f"{cfg.get('policy')!r} seed {cfg.get('seed')!r}, not "
                          f"{spec.terrain!r} {spec.policy!r} {spec.seed}")
     for key in _CHECKED_CONFIG:
-        # Records from before the SimConfig was recorded were made with the defaults, and
-        # so were those from before one of its settings existed.
-        recorded = cfg.get(key, _default_sim_dict() if key == "sim" else None)
+        recorded = cfg.get(key, {} if key == "sim" else None)
         if key == "sim" and isinstance(recorded, dict):
+            # Records from before the SimConfig was recorded were made with the defaults,
+            # and so were those from before one of its settings existed.
             recorded = _with_defaults(recorded, _default_sim_dict())
         if recorded != run_config[key]:
             if key == "sim":

@@ -510,8 +510,8 @@ def train(demoset: DemoSet, config: TrainConfig | None = None,
     # The feature matrices are made one demonstration at a time as the differences are
     # taken (a generator): together they are as large as the differences themselves.
     reach = [np.flatnonzero(c.reachable) for c in ctx]
-    _check_eq6_memory(sum(max(len(idx) - 1, 0) for idx in reach),
-                      len(LINEAR_FEATURE_NAMES) + len(FOOTHOLD_FEATURE_NAMES) + len(library),
+    n_fixed = len(LINEAR_FEATURE_NAMES) + len(FOOTHOLD_FEATURE_NAMES)
+    _check_eq6_memory(sum(max(len(idx) - 1, 0) for idx in reach), n_fixed + len(library),
                       source)
     chosen = [int(np.searchsorted(idx, c.chosen)) for c, idx in zip(ctx, reach, strict=True)]
     feats = (ranking_features(c.next_states.take(idx), c.p_WF[idx], c.p_nominal, c.goal_xy,
@@ -529,7 +529,6 @@ def train(demoset: DemoSet, config: TrainConfig | None = None,
     X /= col_scale
     ranker = L1PairwiseRanker(C=cfg.ranking_C, random_state=cfg.seed).fit(X, y)
     w_raw = ranker.coef_ / col_scale
-    n_fixed = len(LINEAR_FEATURE_NAMES) + len(FOOTHOLD_FEATURE_NAMES)
     kept, lib_report = prune_library(library, w_raw[n_fixed:])
     keep_mask = np.abs(w_raw[n_fixed:]) > 0
     ranking_w = np.concatenate([w_raw[:n_fixed], w_raw[n_fixed:][keep_mask]])

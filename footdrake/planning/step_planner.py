@@ -58,6 +58,15 @@ class PlanningProblem:
     recovery_body_drop: float = 0.0
     """SimConfig.recovery_body_drop: how far the body is lowered to retry (0: not) [m]."""
 
+    @staticmethod
+    def for_walk(config, height_map: HeightMap, goal_xy) -> PlanningProblem:
+        """The problem of a walk with SimConfig ``config``: its crawl, candidate grid and
+        recovery settings."""
+        return PlanningProblem(height_map, np.asarray(goal_xy, float), config.crawl,
+                               config.candidates,
+                               recovery_spacing_scale=config.recovery_spacing_scale,
+                               recovery_body_drop=config.recovery_body_drop)
+
 
 def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
                   duration: float) -> StepPlan:

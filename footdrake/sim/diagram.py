@@ -129,10 +129,7 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
     terrain_ids = AddTerrain(plant, terrain)
     model = AddQuadruped(plant, pc)
     plant.Finalize()
-    problem = PlanningProblem(height_map, np.asarray(goal_xy, float), config.crawl,
-                              config.candidates,
-                              recovery_spacing_scale=config.recovery_spacing_scale,
-                              recovery_body_drop=config.recovery_body_drop)
+    problem = PlanningProblem.for_walk(config, height_map, goal_xy)
     planner = builder.AddNamedSystem(
         "foothold_planner",
         FootholdPlanner(plant, model, policy, problem,
