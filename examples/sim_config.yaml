@@ -42,4 +42,4 @@ ik_solver: nlopt            # nlopt | snopt
 settle_time: 0.32           # standing before the first step and after a re-placement
 check_period: 0.1           # how often the run loop checks for the goal and falls
 recovery_spacing_scale: 1.0 # >1: a wider grid before a robot with no reachable foothold is stuck
-recovery_body_drop: 0.0     # >0: lower the body by up to this [m] before that
+recovery_body_drop: 0.02    # lower the body by half of this, then all of it [m], before that (0: not)

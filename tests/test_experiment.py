@@ -323,27 +323,41 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     with pytest.raises(InputError, match=r"config\.sim: recorded crawl\.stride = 0\.1 but "
                                          r"this evaluation has 0\.12"):
         _eval(out)
-    # A record written before the SimConfig was recorded was made with the defaults.
+    # Records written before the SimConfig was recorded were made with the defaults of
+    # their day: without the lower body of recovery_body_drop, whose default came later.
     out2 = tmp_path / "out2"
     _eval(out2)
-    path = out2 / "runs" / "flat__nominal__seed0.json"
-    doc = json.loads(path.read_text())
-    del doc["config"]["sim"]
-    path.write_text(json.dumps(doc))
+
+    def rewrite_records(edit):
+        for path in (out2 / "runs").glob("*.json"):
+            doc = json.loads(path.read_text())
+            edit(doc["config"])
+            path.write_text(json.dumps(doc))
+
+    rewrite_records(lambda c: c.pop("sim"))
     fake_sim.clear()
-    _eval(out2)
+    _eval(out2, sim=SimConfig(recovery_body_drop=0.0))
     assert fake_sim == [], "an old record without 'sim' counts as made with the defaults"
-    with pytest.raises(InputError, match="config.sim"):
-        _eval(out2, sim=sim)
-    # So does one written before a setting existed: the setting counts as its default.
-    doc["config"]["sim"] = asdict(SimConfig())
-    del doc["config"]["sim"]["recovery_spacing_scale"], doc["config"]["sim"]["crawl"]["stride"]
-    path.write_text(json.dumps(doc))
+    for other in (sim, SimConfig()):
+        with pytest.raises(InputError, match="config.sim"):
+            _eval(out2, sim=other)
+    # So do records written before a setting existed: it counts as its default.
+    today = asdict(SimConfig())
+    del today["recovery_spacing_scale"], today["crawl"]["stride"]
+    rewrite_records(lambda c: c.update(sim=today))
     _eval(out2)
     assert fake_sim == [], "a record lacking a newer setting counts as made with its default"
     with pytest.raises(InputError, match=r"recovery_spacing_scale = 1\.0 but this evaluation "
                                          r"has 2\.0"):
         _eval(out2, sim=SimConfig(recovery_spacing_scale=2.0))
+    # Except a setting whose default changed after it was added: a record from before
+    # recovery_body_drop existed was made without the lower body, not with today's 2 cm.
+    rewrite_records(lambda c: c["sim"].pop("recovery_body_drop"))
+    with pytest.raises(InputError, match=r"recovery_body_drop = 0\.0 but this evaluation "
+                                         r"has 0\.02"):
+        _eval(out2)
+    _eval(out2, sim=SimConfig(recovery_body_drop=0.0))
+    assert fake_sim == [], "a record from before the lower body resumes with it turned off"
 
 
 def test_evaluate_html_dir_one_recording_per_run(tmp_path, fake_sim):

@@ -136,9 +136,10 @@ def test_margin_wider_than_the_inradius_puts_the_body_at_the_incentre():
 
 
 def _stuck_stance():
-    """(SimConfig, PlanningProblem on flat ground, feet): feet scattered so that, for the
-    LF leg, no candidate of the 6 mm grid is reachable even without stability margin, while
-    a 12 mm grid or a lower body has some (found by a seeded random search over stances)."""
+    """(SimConfig, PlanningProblem on flat ground without the lower-body retry, feet): feet
+    scattered so that, for the LF leg, no candidate of the 6 mm grid is reachable even
+    without stability margin, while a 12 mm grid or a lower body has some (found by a
+    seeded random search over stances)."""
     from footdrake.sim.config import SimConfig
 
     sim = SimConfig()
@@ -146,7 +147,8 @@ def _stuck_stance():
     hm = replace(sim.perception, noise_std=0.0).perceive(flat, 0)
     feet = np.array([[0.104, 0.121, 0.0], [0.147, -0.061, 0.0], [-0.188, 0.051, 0.0],
                      [-0.083, -0.082, 0.0]])
-    return sim, PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates), feet
+    return sim, PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates,
+                                recovery_body_drop=0.0), feet
 
 
 def test_recovery_tries_a_wider_grid_only_when_asked():
@@ -166,18 +168,20 @@ def test_recovery_tries_a_wider_grid_only_when_asked():
     assert a.reachable.any() and np.array_equal(a.p_WF, b.p_WF)
 
 
-def test_recovery_lowers_the_body_only_when_asked():
-    # The stuck stance: with the body 1 cm lower (the first half of a 2 cm drop) the legs
-    # bend more and the far-spread feet come back into reach.
+def test_recovery_lowers_the_body_by_default_and_not_when_off():
+    # The stuck stance: with the body 1 cm lower (the first half of the default 2 cm drop)
+    # the legs bend more and the far-spread feet come back into reach.
     from footdrake.sim.config import SimConfig
 
-    _, base, feet = _stuck_stance()
-    state, c = candidates_with_recovery(feet, 0.0, 0, base)
-    assert not c.reachable.any()
-    low, c = candidates_with_recovery(feet, 0.0, 0, replace(base, recovery_body_drop=0.02))
+    sim, off, feet = _stuck_stance()
+    state, c = candidates_with_recovery(feet, 0.0, 0, off)
+    assert not c.reachable.any(), "with recovery_body_drop 0 the stance was meant to be stuck"
+    walk = PlanningProblem.for_walk(sim, off.height_map, off.goal_xy)
+    assert walk.recovery_body_drop == sim.recovery_body_drop == 0.02, \
+        "a walk's problem does not lower the body by the default 2 cm"
+    low, c = candidates_with_recovery(feet, 0.0, 0, walk)
     assert c.reachable.sum() >= 10, f"a lower body reaches {c.reachable.sum()} footholds"
     assert low.p_WB[2] == pytest.approx(state.p_WB[2] - 0.01, abs=1e-9), \
         "the first retry lowers the body by half the drop"
-    assert SimConfig(recovery_body_drop=0.02).recovery_body_drop == 0.02
     with pytest.raises(ValueError, match="recovery_body_drop"):
         SimConfig(recovery_body_drop=0.1)

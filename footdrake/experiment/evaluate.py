@@ -245,8 +245,9 @@ def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> d
         recorded = cfg.get(key, {} if key == "sim" else None)
         if key == "sim" and isinstance(recorded, dict):
             # Records from before the SimConfig was recorded were made with the defaults,
-            # and so were those from before one of its settings existed.
-            recorded = _with_defaults(recorded, _default_sim_dict())
+            # and so were those from before one of its settings existed, except where a
+            # setting's default is no longer the behaviour it was added to change.
+            recorded = _with_defaults(recorded, _legacy_sim_dict())
         if recorded != run_config[key]:
             if key == "sim":
                 diff = _config_difference(recorded, run_config[key])
@@ -273,10 +274,12 @@ def _with_defaults(recorded: dict, defaults: dict) -> dict:
     return out
 
 
-def _default_sim_dict() -> dict:
+def _legacy_sim_dict() -> dict:
+    """The SimConfig a record lacking a setting was made with: the defaults, and the old
+    behaviour for the settings of SimConfig.MADE_BEFORE_IT_EXISTED."""
     from footdrake.sim.config import SimConfig
 
-    return dataclasses.asdict(SimConfig())
+    return dataclasses.asdict(SimConfig()) | SimConfig.MADE_BEFORE_IT_EXISTED
 
 
 def _config_difference(recorded, current: dict) -> str:

@@ -43,6 +43,11 @@ class PlannerState:
         return self
 
 
+RECOVERY_BODY_DROP = 0.02
+"""SimConfig.recovery_body_drop's default [m]: the body is lowered by 1 cm, then 2 cm,
+before a robot with no reachable foothold counts as stuck (README, Candidates)."""
+
+
 @dataclass(frozen=True)
 class PlanningProblem:
     """Everything fixed for a run that a decision needs."""
@@ -55,7 +60,7 @@ class PlanningProblem:
     """Largest heading change per step [rad]: the crawl turns toward the goal gently."""
     recovery_spacing_scale: float = 1.0
     """SimConfig.recovery_spacing_scale: the last retry's wider grid (1: none)."""
-    recovery_body_drop: float = 0.0
+    recovery_body_drop: float = RECOVERY_BODY_DROP
     """SimConfig.recovery_body_drop: how far the body is lowered to retry (0: not) [m]."""
 
     @staticmethod

@@ -30,7 +30,7 @@ def run_walk_command(args) -> int:
     if outcome.stuck_replacements:
         # The record counts them as falls (README, "Stuck counts as a fall"); say which,
         # or a run that never moves (a start across a step edge) looks like one that tips.
-        print(f"footdrake: note: {stuck_note(outcome.stuck_replacements, record['falls'])}",
+        print(f"footdrake: note: {stuck_note(outcome.stuck_replacements, record['falls'], sim)}",
               file=sys.stderr)
     if args.json:
         with reported_as("--json", args.json):
@@ -38,8 +38,10 @@ def run_walk_command(args) -> int:
     return 0
 
 
-def stuck_note(stuck: int, falls: int) -> str:
+def stuck_note(stuck: int, falls: int, sim: SimConfig) -> str:
     """What ``walk`` says on stderr when falls were re-placements of a stuck robot."""
+    drop = sim.recovery_body_drop
+    tried = (f", nor with the body {100 * drop:g} cm lower" if drop > 0 else
+             "; recovery_body_drop in a --config file lowers the body first")
     return (f"{stuck} of the {falls} falls were a stuck robot (no reachable foothold, even "
-            "without stability margin) re-placed where it stood; recovery_body_drop in a "
-            "--config file lowers the body first (README, Candidates)")
+            f"without stability margin{tried}) re-placed where it stood (README, Candidates)")

@@ -7,6 +7,7 @@ from footdrake.errors import check_choice, check_ranges
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
+from footdrake.planning.step_planner import RECOVERY_BODY_DROP
 from footdrake.terrain.heightmap import PerceptionConfig
 
 
@@ -75,11 +76,16 @@ class SimConfig:
     grid once more with its spacing scaled by this before the robot counts as stuck
     (planning/step_planner.candidates_with_recovery); 1 (the default, the experiment's)
     does not.  2 cut proposed's falls by a fifth on the training terrains (README)."""
-    recovery_body_drop: float = 0.0
+    recovery_body_drop: float = RECOVERY_BODY_DROP
     """When no candidate is reachable even without stability margin, the planner lowers
     the body by half of this, then all of it [m], before the wider grid and before the
-    robot counts as stuck; 0 (the default, the experiment's) does not.  0.02 raised the
-    success of proposed and lee2006 by 20 points on the training terrains (README)."""
+    robot counts as stuck; 0 does not (the experiment as reported before 2026-12-17).
+    The default, 0.02, raised the success of proposed and lee2006 by 20 points on the
+    training terrains (README, "A lower body before giving up")."""
+
+    MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0}
+    """What a run record that lacks one of these settings was made with: the behaviour
+    before the setting existed, where today's default differs or may come to."""
 
     def __post_init__(self):
         check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
