@@ -144,3 +144,15 @@ def test_a_stuck_robot_is_re_placed_counted_as_a_fall_and_named(run_cli, tmp_pat
     stuck, total = (int(w) for w in notes[0].split()[2:6:3])  # "K of the F falls ..."
     assert total == falls and 1 <= stuck <= falls, \
         f"the note ({notes[0]}) does not match the record's {falls} falls"
+    assert "nor with the body 2 cm lower" in notes[0], \
+        f"the note does not say that the default lowered body was tried: {notes[0]}"
+
+
+def test_the_stuck_note_names_the_lowered_body_or_how_to_turn_it_on():
+    from footdrake.sim.commands import stuck_note
+    from footdrake.sim.config import SimConfig
+
+    assert "nor with the body 1.5 cm lower" in stuck_note(1, 2, SimConfig(recovery_body_drop=0.015))
+    off = stuck_note(1, 2, SimConfig(recovery_body_drop=0.0))
+    assert "recovery_body_drop in a --config file lowers the body first" in off, \
+        f"with the lowered body off, the note should say how to turn it on: {off}"
