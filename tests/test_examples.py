@@ -76,3 +76,22 @@ def test_stuck_falls_example_splits_the_falls(tmp_path):
     falls, stuck, tips = (int(w.strip("/")) for w in rows[str(terrain)][:5:2])
     assert falls >= 1 and stuck == falls and tips == 0, f"straddle start: {p.stdout}"
     assert [int(w.strip("/")) for w in rows["flat"][:5:2]] == [0, 0, 0], p.stdout
+
+
+def test_stuck_stances_example_diagnoses_the_stances(tmp_path):
+    # The straddle start of test_stuck_falls_example: the robot is stuck from the start.
+    terrain = tmp_path / "straddle.json"
+    terrain.write_text(json.dumps({
+        "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],
+        "boxes": [{"center": [0.15, 0.25, 0.04], "size": [0.9, 0.5, 0.08]},
+                  {"center": [0.3, -0.25, 0.04], "size": [0.6, 0.5, 0.08]}]}))
+    p = _run("stuck_stances.py", "--terrains", terrain, "--policy", "nominal",
+             "--max-sim-time", 3, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    lines = p.stdout.splitlines()
+    n = int(lines[0].split()[0])
+    assert n >= 1 and sum(ln.startswith("  ") for ln in lines) == n, \
+        f"one diagnosis line per stuck stance expected: {p.stdout}"
+    freed = [ln for ln in lines if ": frees " in ln]
+    assert len(freed) == 4 and all(
+        0 <= int(ln.split(": frees ")[1].split()[0]) <= n for ln in freed), p.stdout

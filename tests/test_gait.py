@@ -185,3 +185,19 @@ def test_recovery_lowers_the_body_by_default_and_not_when_off():
         "the first retry lowers the body by half the drop"
     with pytest.raises(ValueError, match="recovery_body_drop"):
         SimConfig(recovery_body_drop=0.1)
+
+
+def test_candidates_keep_their_reachability_tests_and_a_margin_can_be_relaxed():
+    # The stuck stance: no candidate passes all six tests with the planning margin; the
+    # tests are what `reachable` is made of, and a smaller margin only ever adds to them.
+    _, problem, feet = _stuck_stance()
+    crawl = replace(problem.crawl, stability_margin=0.0)
+    state = initial_state(feet, 0.0, crawl, 0)
+    c = make_candidates(state, problem.height_map, crawl, problem.candidates)
+    assert c.reach_tests.shape == (len(c), 6)
+    np.testing.assert_array_equal(c.reachable, c.reach_tests.all(1),
+                                  err_msg="reachable must be all six tests passing")
+    loose = make_candidates(state, problem.height_map, crawl, problem.candidates, 0.0)
+    assert (loose.reach_tests >= c.reach_tests).all(), \
+        "a smaller margin to the joint limits made some test fail that passed"
+    np.testing.assert_array_equal(loose.p_WF, c.p_WF)

@@ -86,6 +86,10 @@ class Candidates:
       swing_p_WB, swing_rpy_WB: (n, 3) the body pose while the leg swings to f_i
         (swing_body_pose).
       grid_x: candidates per grid row (along the heading); rows are across it.
+      reach_tests: (n, 6) the reachability tests behind ``reachable``, or None: whether
+        the swing leg reaches its lift-off point and the foothold from the swing's body
+        pose, then whether each of the four feet (LF RF LH RH) is reachable from the next
+        state's body pose.
     """
 
     p_WF: np.ndarray
@@ -95,6 +99,7 @@ class Candidates:
     swing_p_WB: np.ndarray
     swing_rpy_WB: np.ndarray
     grid_x: int = 1
+    reach_tests: np.ndarray | None = None
 
     def __len__(self) -> int:
         return self.p_WF.shape[0]
@@ -127,9 +132,15 @@ def _swing_body_pose(state: RobotState, feet: np.ndarray, crawl: CrawlConfig,
     return p, select(down, rpy, state.rpy_WB), down
 
 
+LIMITS_MARGIN = 0.05
+"""How far inside Table 1's joint limits a candidate's IK must stay to be reachable [rad]."""
+
+
 def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig,
-                    config: CandidateConfig | None = None) -> Candidates:
-    """Builds the candidate grid for the state's swing leg, vectorised over candidates."""
+                    config: CandidateConfig | None = None,
+                    limits_margin: float = LIMITS_MARGIN) -> Candidates:
+    """Builds the candidate grid for the state's swing leg, vectorised over candidates;
+    ``limits_margin`` is the reachability tests' margin to the joint limits [rad]."""
     config = config or CandidateConfig()
     leg = state.swing_leg
     yaw = float(state.rpy_WB[2])
@@ -156,7 +167,7 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     p_B = np.empty((n, 6, 3))
     p_B[:, :2] = points_in_body(swing, p_sw, R_sw)
     p_B[:, 2:] = nxt.p_BF  # kept with the states: the value's features read them too
-    ok = reduce_last(np.logical_and, leg_ik(p_B, _IK_LEGS[leg])[1])
-    return Candidates(p_WF=p, reachable=ok, nominal_index=config.nominal_index,
-                      next_states=nxt, swing_p_WB=p_sw, swing_rpy_WB=rpy_sw,
-                      grid_x=config.grid_x)
+    tests = leg_ik(p_B, _IK_LEGS[leg], limits_margin)[1]
+    return Candidates(p_WF=p, reachable=reduce_last(np.logical_and, tests),
+                      nominal_index=config.nominal_index, next_states=nxt, swing_p_WB=p_sw,
+                      swing_rpy_WB=rpy_sw, grid_x=config.grid_x, reach_tests=tests)
