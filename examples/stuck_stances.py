@@ -61,11 +61,16 @@ def record_stuck_stances(terrains, policy: str, seed: int, max_sim_time=None) ->
     return stuck
 
 
+def tried_crawls(problem) -> list:
+    """The crawls of the planner's retries without stability margin, at each body height
+    it tried: the gait's, then those of its lower-body retries."""
+    return [replace(problem.crawl, stability_margin=0.0),
+            *step_planner.body_drop_crawls(problem)]
+
+
 def lowest_crawl(problem):
     """The crawl of the planner's last retry: no stability margin, the body lowest."""
-    h = problem.crawl.body_height
-    low = max(h - problem.recovery_body_drop, 0.5 * h)
-    return replace(problem.crawl, stability_margin=0.0, body_height=low)
+    return tried_crawls(problem)[-1]
 
 
 def frees(feet, yaw, leg, problem, crawl, limits_margin=LIMITS_MARGIN, p_xy=None) -> bool:
@@ -100,8 +105,7 @@ def retries(feet, yaw, leg, problem) -> dict:
                   replace(base, body_height=h - d, max_body_tilt=2 * base.max_body_tilt))
             for d in (0.03, 0.04, 0.05)),
         "no margin to the joint limits, at a height the planner tried": any(
-            frees(feet, yaw, leg, problem, replace(base, body_height=h - d), 0.0)
-            for d in (0.0, 0.5 * problem.recovery_body_drop, problem.recovery_body_drop)),
+            frees(feet, yaw, leg, problem, c, 0.0) for c in tried_crawls(problem)),
     }
 
 

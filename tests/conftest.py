@@ -1,5 +1,6 @@
 """Shared test fixtures."""
 
+import json
 import os
 import subprocess
 import sys
@@ -19,3 +20,16 @@ def run_cli():
                               capture_output=True, text=True, cwd=cwd, timeout=timeout)
 
     return run
+
+
+@pytest.fixture
+def straddle_terrain(tmp_path):
+    """A terrain file whose start puts three feet on an 8 cm block and the right hind one
+    below it: from there no foothold is reachable even without stability margin or with
+    the body lowered, so the robot is stuck and re-placed where it stands, again and again."""
+    path = tmp_path / "straddle.json"
+    path.write_text(json.dumps({
+        "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],
+        "boxes": [{"center": [0.15, 0.25, 0.04], "size": [0.9, 0.5, 0.08]},
+                  {"center": [0.3, -0.25, 0.04], "size": [0.6, 0.5, 0.08]}]}))
+    return path

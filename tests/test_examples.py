@@ -61,14 +61,9 @@ def test_decision_latency_example_times_the_parts(tmp_path):
     assert ms["candidates.leg_ik"] < ms["candidates (make_candidates)"], ms
 
 
-def test_stuck_falls_example_splits_the_falls(tmp_path):
-    # Three feet on an 8 cm block, the fourth below it: every fall is a stuck re-placement
-    # (as in tests/test_walk.py); flat ground has none.
-    terrain = tmp_path / "straddle.json"
-    terrain.write_text(json.dumps({
-        "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],
-        "boxes": [{"center": [0.15, 0.25, 0.04], "size": [0.9, 0.5, 0.08]},
-                  {"center": [0.3, -0.25, 0.04], "size": [0.6, 0.5, 0.08]}]}))
+def test_stuck_falls_example_splits_the_falls(tmp_path, straddle_terrain):
+    # On the straddle start every fall is a stuck re-placement; flat ground has none.
+    terrain = straddle_terrain
     p = _run("stuck_falls.py", "--terrains", terrain, "flat", "--policies", "nominal",
              "--runs", 1, "--max-sim-time", 4, "--jobs", 1, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
@@ -78,14 +73,9 @@ def test_stuck_falls_example_splits_the_falls(tmp_path):
     assert [int(w.strip("/")) for w in rows["flat"][:5:2]] == [0, 0, 0], p.stdout
 
 
-def test_stuck_stances_example_diagnoses_the_stances(tmp_path):
-    # The straddle start of test_stuck_falls_example: the robot is stuck from the start.
-    terrain = tmp_path / "straddle.json"
-    terrain.write_text(json.dumps({
-        "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],
-        "boxes": [{"center": [0.15, 0.25, 0.04], "size": [0.9, 0.5, 0.08]},
-                  {"center": [0.3, -0.25, 0.04], "size": [0.6, 0.5, 0.08]}]}))
-    p = _run("stuck_stances.py", "--terrains", terrain, "--policy", "nominal",
+def test_stuck_stances_example_diagnoses_the_stances(tmp_path, straddle_terrain):
+    # On the straddle start the robot is stuck from the start.
+    p = _run("stuck_stances.py", "--terrains", straddle_terrain, "--policy", "nominal",
              "--max-sim-time", 3, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     lines = p.stdout.splitlines()

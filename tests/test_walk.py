@@ -125,17 +125,12 @@ def test_a_walk_runs_blas_on_one_thread(monkeypatch):
     assert seen and max(seen) == 1, f"BLAS threads during the walk's decisions: {seen}"
 
 
-def test_a_stuck_robot_is_re_placed_counted_as_a_fall_and_named(run_cli, tmp_path):
-    # Three feet start on an 8 cm block, the right hind one below it: from there no
-    # foothold is reachable even without stability margin, so the robot is re-placed where
-    # it stands, again and again (DESIGN.md section 5; README, "Stuck counts as a fall").
-    terrain = tmp_path / "straddle.json"
-    terrain.write_text(json.dumps({
-        "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],
-        "boxes": [{"center": [0.15, 0.25, 0.04], "size": [0.9, 0.5, 0.08]},
-                  {"center": [0.3, -0.25, 0.04], "size": [0.6, 0.5, 0.08]}]}))
+def test_a_stuck_robot_is_re_placed_counted_as_a_fall_and_named(run_cli, tmp_path,
+                                                                straddle_terrain):
+    # The straddle start (conftest): the robot is re-placed where it stands, again and
+    # again (DESIGN.md section 5; README, "Stuck counts as a fall").
     out = tmp_path / "walk.json"
-    p = run_cli("walk", "--terrain", terrain, "--policy", "nominal", "--max-sim-time", "4",
+    p = run_cli("walk", "--terrain", straddle_terrain, "--policy", "nominal", "--max-sim-time", "4",
                 "--json", out, "--no-progress")
     assert p.returncode == 0, p.stderr
     falls = json.loads(out.read_text())["falls"]

@@ -115,11 +115,7 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
         candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
         if candidates.reachable.any():
             return state, candidates
-    drop = problem.recovery_body_drop
-    for d in ((0.5 * drop, drop) if drop > 0 else ()):
-        # A lower body bends every leg more: a foot spread far out comes back into reach.
-        h = problem.crawl.body_height
-        crawl = replace(problem.crawl, stability_margin=0.0, body_height=max(h - d, 0.5 * h))
+    for crawl in body_drop_crawls(problem):
         state = initial_state(feet, yaw, crawl, leg)
         candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
         if candidates.reachable.any():
@@ -131,6 +127,16 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
                    spacing_y=min(scale * grid.spacing_y, 0.1))
     wider = make_candidates(state, problem.height_map, crawl, wide)
     return state, (wider if wider.reachable.any() else candidates)
+
+
+def body_drop_crawls(problem: PlanningProblem) -> list[CrawlConfig]:
+    """The crawls of candidates_with_recovery's lower-body retries, in order: no stability
+    margin, the body lowered by half of ``problem.recovery_body_drop``, then all of it (at
+    most by half its height); none when the drop is 0.  A lower body bends every leg more:
+    a foot spread far out comes back into reach."""
+    drop, h = problem.recovery_body_drop, problem.crawl.body_height
+    return [replace(problem.crawl, stability_margin=0.0, body_height=max(h - d, 0.5 * h))
+            for d in ((0.5 * drop, drop) if drop > 0 else ())]
 
 
 def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolicy,
