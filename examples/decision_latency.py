@@ -29,12 +29,23 @@ divided by the printed number of decisions is the instructions per decision.
 ``--parts`` replays the walk's decisions after a step of physics, as 4., with a timer
 around each of the decision's main functions (module attributes replaced by timed
 wrappers; nested ones count inside their callers too) and prints their medians.
+
+``--gaps`` asks whether it is the physics that makes a decision in the walk slow: it
+replays the walk's decisions, each after a different kind of gap: none (right after the
+same decision); a step of physics; 50 ms asleep; 50 ms of a plain-Python busy loop, which
+touches almost no code or data; and, with two or more CPUs, a step of physics on this CPU
+and the decision on a thread pinned to another, idle one.  The gaps take turns decision
+by decision, three rounds over the decisions, so that a machine's slow moments fall on all
+of them alike; it prints each gap's median and its ratio to back to back.
 """
 
 import argparse
 import collections
 import functools
 import importlib
+import os
+import queue
+import threading
 import time
 
 import numpy as np
@@ -119,6 +130,70 @@ def timed_parts(parts=PARTS):
     return spent
 
 
+def busy_wait(seconds):
+    """A plain-Python loop for ``seconds``: the CPU stays busy on almost no code or data."""
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        pass
+
+
+class PinnedThread:
+    """Runs calls on a thread pinned to ``cpu`` (while this thread waits), Linux only."""
+
+    def __init__(self, cpu):
+        self._calls, self._results = queue.SimpleQueue(), queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._serve, args=(cpu,), daemon=True)
+        self._thread.start()
+
+    def _serve(self, cpu):
+        os.sched_setaffinity(0, {cpu})  # 0: the calling thread
+        while (call := self._calls.get()) is not None:
+            self._results.put(call())
+
+    def __call__(self, f):
+        self._calls.put(f)
+        return self._results.get()
+
+    def close(self):
+        self._calls.put(None)
+        self._thread.join()
+
+
+def time_gaps(states, total, between, step, rounds=3):
+    """{gap: [decision ms]} of deciding each of ``states`` (``total(state)`` -> ms) after
+    each kind of gap (the module docstring, ``--gaps``); ``between`` is a walking
+    Simulator advanced by ``step`` simulated seconds for a step of physics."""
+
+    def physics():
+        between.AdvanceTo(between.get_context().get_time() + step)
+
+    gaps = {"back to back": None, "after a step of physics": physics,
+            "after 50 ms asleep": lambda: time.sleep(0.05),
+            "after 50 ms of a busy loop": lambda: busy_wait(0.05)}
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    pinned, mine = None, set(cpus)
+    if len(cpus) >= 2:
+        os.sched_setaffinity(0, {cpus[0]})
+        pinned = PinnedThread(cpus[1])
+        gaps["physics here, decision on an idle CPU"] = physics
+    ms = {label: [] for label in gaps}
+    try:
+        for _ in range(rounds):
+            for s in states:
+                for label, gap in gaps.items():
+                    if gap is None:
+                        total(s)  # back to back: right after the same decision
+                    else:
+                        gap()
+                    on_other = label.endswith("idle CPU")
+                    ms[label].append(pinned(lambda s=s: total(s)) if on_other else total(s))
+    finally:
+        if pinned is not None:
+            pinned.close()
+            os.sched_setaffinity(0, mine)
+    return ms
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--terrain", default="terrain1")
@@ -127,6 +202,8 @@ def main():
                    help="only replay the decisions for callgrind (see the docstring)")
     p.add_argument("--parts", action="store_true",
                    help="only time the decision's main functions after physics (docstring)")
+    p.add_argument("--gaps", action="store_true",
+                   help="only replay the decisions after different gaps (docstring)")
     args = p.parse_args()
     sim, terrain = SimConfig(), resolve_terrain(args.terrain)
     model = load_model(default_model_path())
@@ -169,6 +246,16 @@ def main():
                   f"physics; median ms over the decisions that call each part:")
             for label, ms in sorted(per_decision.items(), key=lambda kv: -np.median(kv[1])):
                 print(f"  {label:34s} {np.median(ms):7.3f}  ({len(ms)} of {n})")
+            return
+        if args.gaps:
+            _, between = walking_simulator(sim, terrain, NominalPolicy(), hm)
+            ms = time_gaps(policy.states, lambda s: sum(decide(s)), between,
+                           sim.crawl.step_duration)
+            base = np.median(ms["back to back"])
+            print(f"{len(policy.states)} decisions of `proposed` on {args.terrain}, "
+                  f"3 rounds; median ms, and ratio to back to back:")
+            for label, values in ms.items():
+                print(f"  {label:40s} {np.median(values):7.3f} {np.median(values) / base:6.2f}")
             return
         in_walk = np.array(walk.planner.latencies) * 1e3
         choice = np.array(policy.choice_ms)

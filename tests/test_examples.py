@@ -1,6 +1,7 @@
 """The examples, each with a short duration (the layer above the command line)."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -59,6 +60,22 @@ def test_decision_latency_example_times_the_parts(tmp_path):
     assert ms["policies.reward"] < ms["choice (policy.choose)"], \
         f"the reward is part of the choice, so it must take less than the choice: {ms}"
     assert ms["candidates.leg_ik"] < ms["candidates (make_candidates)"], ms
+
+
+def test_decision_latency_example_times_the_gaps(tmp_path):
+    p = _run("decision_latency.py", "--time", 2.5, "--gaps", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = {}
+    for line in p.stdout.splitlines()[1:]:
+        label, ms, ratio = line.rsplit(maxsplit=2)
+        rows[label.strip()] = (float(ms), float(ratio))
+    expected = {"back to back", "after a step of physics", "after 50 ms asleep",
+                "after 50 ms of a busy loop"}
+    if len(os.sched_getaffinity(0)) >= 2:
+        expected.add("physics here, decision on an idle CPU")
+    assert set(rows) == expected, p.stdout
+    assert rows["back to back"][1] == 1.0, f"the ratios are to back to back: {rows}"
+    assert all(0.0 < ms < 100.0 for ms, _ in rows.values()), f"implausible times: {rows}"
 
 
 def test_stuck_falls_example_splits_the_falls(tmp_path, straddle_terrain):
