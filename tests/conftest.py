@@ -25,8 +25,9 @@ def run_cli():
 @pytest.fixture
 def straddle_terrain(tmp_path):
     """A terrain file whose start puts three feet on an 8 cm block and the right hind one
-    below it: from there no foothold is reachable even without stability margin or with
-    the body lowered, so the robot is stuck and re-placed where it stands, again and again."""
+    below it: within 4 s the nominal crawl gets stuck in a stance with no foothold
+    reachable even without stability margin, with the body lowered or turned, and the
+    robot is re-placed where it stands."""
     path = tmp_path / "straddle.json"
     path.write_text(json.dumps({
         "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],

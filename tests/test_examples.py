@@ -91,9 +91,9 @@ def test_stuck_falls_example_splits_the_falls(tmp_path, straddle_terrain):
 
 
 def test_stuck_stances_example_diagnoses_the_stances(tmp_path, straddle_terrain):
-    # On the straddle start the robot is stuck from the start.
+    # On the straddle start the robot gets stuck within 4 s.
     p = _run("stuck_stances.py", "--terrains", straddle_terrain, "--policy", "nominal",
-             "--max-sim-time", 3, cwd=tmp_path)
+             "--seed", 0, "--max-sim-time", 4, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     lines = p.stdout.splitlines()
     n = int(lines[0].split()[0])

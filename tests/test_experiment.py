@@ -324,7 +324,8 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
                                          r"this evaluation has 0\.12"):
         _eval(out)
     # Records written before the SimConfig was recorded were made with the defaults of
-    # their day: without the lower body of recovery_body_drop, whose default came later.
+    # their day: without the lower body of recovery_body_drop and the turns of
+    # recovery_turn, whose defaults came later.
     out2 = tmp_path / "out2"
     _eval(out2)
 
@@ -336,7 +337,7 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
 
     rewrite_records(lambda c: c.pop("sim"))
     fake_sim.clear()
-    _eval(out2, sim=SimConfig(recovery_body_drop=0.0))
+    _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
     assert fake_sim == [], "an old record without 'sim' counts as made with the defaults"
     for other in (sim, SimConfig()):
         with pytest.raises(InputError, match="config.sim"):
@@ -358,6 +359,11 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
         _eval(out2)
     _eval(out2, sim=SimConfig(recovery_body_drop=0.0))
     assert fake_sim == [], "a record from before the lower body resumes with it turned off"
+    rewrite_records(lambda c: c["sim"].pop("recovery_turn"))
+    with pytest.raises(InputError, match=r"recovery_turn = 0\.0 but this evaluation has 0\.16"):
+        _eval(out2, sim=SimConfig(recovery_body_drop=0.0))
+    _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
+    assert fake_sim == [], "a record from before the turns resumes with them turned off"
 
 
 def test_evaluate_html_dir_one_recording_per_run(tmp_path, fake_sim):

@@ -20,10 +20,12 @@ from footdrake.gait.swing import swing_apex, swing_position
 from footdrake.planning.candidates import make_candidates
 from footdrake.planning.policy import NominalPolicy
 from footdrake.planning.step_planner import (
+    RECOVERY_TURN_STEP,
     PlannerState,
     PlanningProblem,
     candidates_with_recovery,
     next_step,
+    recovery_headings,
     standing_plan,
 )
 from footdrake.planning.transition import initial_state
@@ -148,7 +150,7 @@ def _stuck_stance():
     feet = np.array([[0.104, 0.121, 0.0], [0.147, -0.061, 0.0], [-0.188, 0.051, 0.0],
                      [-0.083, -0.082, 0.0]])
     return sim, PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates,
-                                recovery_body_drop=0.0), feet
+                                recovery_body_drop=0.0, recovery_turn=0.0), feet
 
 
 def test_recovery_tries_a_wider_grid_only_when_asked():
@@ -185,6 +187,56 @@ def test_recovery_lowers_the_body_by_default_and_not_when_off():
         "the first retry lowers the body by half the drop"
     with pytest.raises(ValueError, match="recovery_body_drop"):
         SimConfig(recovery_body_drop=0.1)
+
+
+def test_recovery_headings_turn_toward_the_goal_first_in_growing_steps():
+    from footdrake.sim.config import SimConfig
+
+    sim = SimConfig()
+    hm = HeightMap(np.zeros(2), 0.01, np.zeros((4, 4)))  # flat: headings read no heights
+    feet = np.array([[0.1, 0.1, 0.0], [0.1, -0.1, 0.0], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0]])
+    problem = PlanningProblem(hm, np.array([2.0, 1.0]), sim.crawl, sim.candidates,
+                              recovery_turn=0.12)
+    s = RECOVERY_TURN_STEP
+    assert recovery_headings(0.0, feet, problem) == pytest.approx(
+        [s, -s, 2 * s, -2 * s, 3 * s, -3 * s], abs=1e-12), \
+        "with the goal to the left, the retries turn left first, by one step more each time"
+    right = replace(problem, goal_xy=np.array([2.0, -1.0]))
+    assert recovery_headings(0.5, feet, right)[:2] == pytest.approx([0.5 - s, 0.5 + s]), \
+        "with the goal to the right, the first retry turns right"
+    assert recovery_headings(0.0, feet, replace(problem, recovery_turn=0.0)) == [], \
+        "recovery_turn 0 must try no other heading"
+    assert len(recovery_headings(0.0, feet, replace(problem, recovery_turn=0.1))) == 4, \
+        "recovery_turn 0.1 allows two whole steps of 0.04"
+
+
+def test_recovery_turns_the_body_to_free_a_stance_past_the_hip_rolls_reach():
+    # A stance proposed got stuck in on train_bars_0 (seed 20; examples/stuck_stances.py):
+    # LH is about to swing and no candidate is reachable even with the body 2 cm lower.
+    # Turning the body brings LH's lift-off back within its hip roll's reach.
+    from footdrake.sim.config import SimConfig
+    from footdrake.terrain.builtin import resolve_terrain
+
+    sim = SimConfig()
+    terrain = resolve_terrain("train_bars_0")
+    hm = sim.perception.perceive(terrain, 20)
+    feet = np.array([
+        [1.2312684417012827, 0.09570870867217099, 0.030840422353058082],
+        [1.202803998564639, -0.09855140070892837, 0.06126723992318308],
+        [0.9968082324500058, 0.18077127493765108, 0.0344292077145735],
+        [0.9357594334622938, -0.02481684887001614, 0.034001242689147095]])
+    yaw, leg = -0.04211561798040309, 2
+    problem = PlanningProblem.for_walk(replace(sim, recovery_turn=0.0), hm, terrain.goal)
+    _, stuck = candidates_with_recovery(feet, yaw, leg, problem)
+    assert not stuck.reachable.any(), "the recorded stance was meant to be stuck without turns"
+    state, c = candidates_with_recovery(feet, yaw, leg, replace(problem, recovery_turn=0.16))
+    assert c.reachable.sum() >= 10, f"turning reaches only {c.reachable.sum()} footholds"
+    turn = state.rpy_WB[2] - yaw
+    assert 0 < abs(turn) <= 0.16 + 1e-12, f"the freeing turn is {turn} rad"
+    assert abs(turn / RECOVERY_TURN_STEP - round(turn / RECOVERY_TURN_STEP)) < 1e-9, \
+        "the body turned by something other than a whole number of retry steps"
+    assert np.allclose(c.swing_rpy_WB[:, 2], state.rpy_WB[2]), \
+        "the candidates' swing poses must keep the turned heading"
 
 
 def test_candidates_keep_their_reachability_tests_and_a_margin_can_be_relaxed():

@@ -48,6 +48,15 @@ RECOVERY_BODY_DROP = 0.02
 before a robot with no reachable foothold counts as stuck (README, Candidates)."""
 
 
+RECOVERY_TURN = 0.16
+"""SimConfig.recovery_turn's default [rad]: a robot still stuck with the body lower is
+turned by up to 0.16 rad, in steps of RECOVERY_TURN_STEP, before it counts as stuck
+(README, Candidates)."""
+
+RECOVERY_TURN_STEP = 0.04
+"""The heading change between two turn retries of candidates_with_recovery [rad]."""
+
+
 @dataclass(frozen=True)
 class PlanningProblem:
     """Everything fixed for a run that a decision needs."""
@@ -62,6 +71,8 @@ class PlanningProblem:
     """SimConfig.recovery_spacing_scale: the last retry's wider grid (1: none)."""
     recovery_body_drop: float = RECOVERY_BODY_DROP
     """SimConfig.recovery_body_drop: how far the body is lowered to retry (0: not) [m]."""
+    recovery_turn: float = RECOVERY_TURN
+    """SimConfig.recovery_turn: the largest heading change tried to retry (0: none) [rad]."""
 
     @staticmethod
     def for_walk(config, height_map: HeightMap, goal_xy) -> PlanningProblem:
@@ -70,7 +81,8 @@ class PlanningProblem:
         return PlanningProblem(height_map, np.asarray(goal_xy, float), config.crawl,
                                config.candidates,
                                recovery_spacing_scale=config.recovery_spacing_scale,
-                               recovery_body_drop=config.recovery_body_drop)
+                               recovery_body_drop=config.recovery_body_drop,
+                               recovery_turn=config.recovery_turn)
 
 
 def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
@@ -95,7 +107,8 @@ RECOVERY_MARGIN_FRACTIONS = (1.0, 0.5, 0.0)
 
 
 def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: PlanningProblem):
-    """The planning state and its candidates for ``leg``.
+    """The planning state and its candidates for ``leg``, at heading ``yaw`` or, when
+    stuck there, at the heading of the first turn retry that reaches a foothold.
 
     When a foot was left behind (a missed step, a foot wedged at a step face) the body
     pose that keeps the full stability margin may put every candidate out of reach, and
@@ -104,9 +117,15 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     stable, inside its support triangle, just with less margin).  Still without one, and
     with ``problem.recovery_body_drop`` > 0, the body is lowered by half of it, then all of
     it (13 and 15 of 23 such states on the training terrains recover with 1 and 2 cm).
-    Then, with ``problem.recovery_spacing_scale`` > 1, the grid is tried once more that much
-    wider: a foot left behind can put the whole nominal grid out of reach while a wider
-    one still offers footholds (5 of 23 such states on the training terrains, README).
+    Still without one, and with ``problem.recovery_turn`` > 0, the body is turned, by
+    RECOVERY_TURN_STEP, twice that, ... up to ``recovery_turn``, toward the goal first,
+    each time without stability margin at every body height tried: turning the body swings
+    its hips around, and a foot past its hip roll's reach comes back into it (11 of 21
+    stuck stances of proposed on the training terrains are freed by a turn of 0.08 rad,
+    17 by 0.16, README).  Then, with ``problem.recovery_spacing_scale`` > 1, the grid is
+    tried once more that much wider: a foot left behind can put the whole nominal grid out
+    of reach while a wider one still offers footholds (5 of 23 such states on the training
+    terrains, README).
     """
     for fraction in RECOVERY_MARGIN_FRACTIONS:
         crawl = problem.crawl if fraction == 1.0 else replace(
@@ -115,11 +134,21 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
         candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
         if candidates.reachable.any():
             return state, candidates
-    for crawl in body_drop_crawls(problem):
+    crawls = body_drop_crawls(problem)
+    for crawl in crawls:
         state = initial_state(feet, yaw, crawl, leg)
         candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
         if candidates.reachable.any():
             return state, candidates
+    stuck = state, crawl, candidates
+    crawls = [replace(problem.crawl, stability_margin=0.0), *crawls]
+    for turned in recovery_headings(yaw, feet, problem):
+        for crawl in crawls:
+            state = initial_state(feet, turned, crawl, leg)
+            candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
+            if candidates.reachable.any():
+                return state, candidates
+    state, crawl, candidates = stuck
     scale, grid = problem.recovery_spacing_scale, problem.candidates
     if scale == 1.0:
         return state, candidates
@@ -127,6 +156,17 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
                    spacing_y=min(scale * grid.spacing_y, 0.1))
     wider = make_candidates(state, problem.height_map, crawl, wide)
     return state, (wider if wider.reachable.any() else candidates)
+
+
+def recovery_headings(yaw: float, feet: np.ndarray, problem: PlanningProblem) -> list[float]:
+    """The headings of candidates_with_recovery's turn retries, in order: ``yaw`` turned
+    by RECOVERY_TURN_STEP, twice that, ... up to ``problem.recovery_turn``, each first
+    toward the goal (seen from the feet's centroid; to the left when ``yaw`` points at it),
+    then away from it; none when ``problem.recovery_turn`` is 0."""
+    n = int(problem.recovery_turn / RECOVERY_TURN_STEP + 1e-9)
+    toward = heading_toward(problem.goal_xy, feet[:, :2].mean(0), yaw, RECOVERY_TURN_STEP)
+    sign = -1.0 if toward < yaw else 1.0
+    return [yaw + s * k * RECOVERY_TURN_STEP for k in range(1, n + 1) for s in (sign, -sign)]
 
 
 def body_drop_crawls(problem: PlanningProblem) -> list[CrawlConfig]:

@@ -7,7 +7,7 @@ from footdrake.errors import check_choice, check_ranges
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
-from footdrake.planning.step_planner import RECOVERY_BODY_DROP
+from footdrake.planning.step_planner import RECOVERY_BODY_DROP, RECOVERY_TURN
 from footdrake.terrain.heightmap import PerceptionConfig
 
 
@@ -83,7 +83,17 @@ class SimConfig:
     The default, 0.02, raised the success of proposed and lee2006 by 20 points on the
     training terrains (README, "A lower body before giving up")."""
 
-    MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0}
+    recovery_turn: float = RECOVERY_TURN
+    """When no candidate is reachable even without stability margin and with the body
+    lower, the planner turns the body by 0.04 rad, then 0.08, ... up to this [rad], toward
+    the goal first, before the wider grid and before the robot counts as stuck; 0 does not
+    (planning/step_planner.candidates_with_recovery; the experiment as reported before
+    2026-12-17's second run).  The default, 0.16, cut the falls of proposed, lee2006 and
+    ranking by 0.3 to 0.6 per run on the training terrains (README, "Turning before giving
+    up")."""
+
+    MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0,
+                              "recovery_turn": 0.0}
     """What a run record that lacks one of these settings was made with: the behaviour
     before the setting existed, which is not (recovery_body_drop) or need not stay
     (recovery_spacing_scale) its default (experiment/evaluate.py reads it)."""
@@ -92,7 +102,7 @@ class SimConfig:
         check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
                             "check_period": (0, 10, "open"),
                             "recovery_spacing_scale": (1, 10),
-                            "recovery_body_drop": (0, 0.05)})
+                            "recovery_body_drop": (0, 0.05), "recovery_turn": (0, 0.5)})
         from footdrake.control.ik_system import FootIKSolver  # pydrake: imported late
 
         check_choice(self, "ik_solver", FootIKSolver.SOLVERS)
