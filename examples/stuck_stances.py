@@ -1,9 +1,11 @@
 """What keeps a stuck robot stuck: the stances with no reachable foothold, and what frees them.
 
     python examples/stuck_stances.py [--policy proposed] [--terrains ...] [--seed 20]
+                                     [--config SIM.yaml]
 
 Walks ``--policy`` once on each terrain (default: the 12 training terrains with seed 20,
-about a minute; never the test terrains unless named) with the default SimConfig, and
+about a minute; never the test terrains unless named) with the default SimConfig (or
+``--config``'s; ``recovery_turn: 0`` there gives the stances before the turn retries), and
 keeps every stance in which the planner found no reachable candidate even after its
 recovery retries (planning/step_planner.candidates_with_recovery): the robot is then
 re-placed where it stood and the fall is counted.  For each stance, at the lowest body the
@@ -17,22 +19,29 @@ would free (some candidate reachable):
 - the body 1 or 2 cm higher than the gait's;
 - the body 3, 4 or 5 cm lower, with twice the crawl's largest tilt;
 - no margin to the joint limits (``make_candidates(..., limits_margin=0)``), at any of
-  the body heights the planner tried.
+  the body heights the planner tried;
+- the body turned by 0.04, 0.08, 0.16 or 0.3 rad either way from the walk's heading, at
+  any of the body heights the planner tried (one line each; the planner's own turn
+  retries, ``recovery_turn``, go up to 0.16 by default).
 
 README (Results, "What still sticks") reports the run with the defaults.
 """
 
 import argparse
+import sys
 from dataclasses import replace
 
 import numpy as np
 
 import footdrake.planning.step_planner as step_planner
+from footdrake.errors import InputError
 from footdrake.gait.crawl import stance_triangle
+from footdrake.io import config_option
 from footdrake.planning.candidates import LIMITS_MARGIN, make_candidates
 from footdrake.planning.transition import initial_state
 from footdrake.robot.kinematics import feet_in_body, leg_ik
 from footdrake.robot.model import JOINT_LIMITS, LEGS
+from footdrake.sim.config import SimConfig
 from footdrake.sim.walk import WalkConfig, simulate_walk
 from footdrake.terrain.builtin import training_terrain_names
 
@@ -40,9 +49,11 @@ TESTS = ("lift-off", "foothold", *(f"next {leg}" for leg in LEGS))
 """The columns of Candidates.reach_tests."""
 
 
-def record_stuck_stances(terrains, policy: str, seed: int, max_sim_time=None) -> list:
-    """Walks ``policy`` on each terrain; returns (feet, yaw, leg, problem) of every stance
-    the planner's recovery left without a reachable candidate."""
+def record_stuck_stances(terrains, policy: str, seed: int, max_sim_time=None,
+                         sim: SimConfig | None = None) -> list:
+    """Walks ``policy`` on each terrain (with SimConfig ``sim``, default the defaults);
+    returns (feet, yaw, leg, problem) of every stance the planner's recovery left without
+    a reachable candidate."""
     real, stuck = step_planner.candidates_with_recovery, []
 
     def recording(feet, yaw, leg, problem):
@@ -55,7 +66,7 @@ def record_stuck_stances(terrains, policy: str, seed: int, max_sim_time=None) ->
     try:
         for terrain in terrains:
             simulate_walk(WalkConfig(terrain=terrain, policy=policy, seed=seed,
-                                     max_sim_time=max_sim_time))
+                                     max_sim_time=max_sim_time, sim=sim or SimConfig()))
     finally:
         step_planner.candidates_with_recovery = real
     return stuck
@@ -106,7 +117,14 @@ def retries(feet, yaw, leg, problem) -> dict:
             for d in (0.03, 0.04, 0.05)),
         "no margin to the joint limits, at a height the planner tried": any(
             frees(feet, yaw, leg, problem, c, 0.0) for c in tried_crawls(problem)),
+        **{f"body turned by {turn:g} rad either way, at a height the planner tried": any(
+            frees(feet, yaw + sign * turn, leg, problem, c)
+            for sign in (1, -1) for c in tried_crawls(problem)) for turn in TURNS},
     }
+
+
+TURNS = (0.04, 0.08, 0.16, 0.3)
+"""The heading changes [rad] whose retries ``retries`` counts."""
 
 
 def diagnose(feet, yaw, leg, problem) -> tuple[list[str], float]:
@@ -127,8 +145,14 @@ def main():
     p.add_argument("--terrains", nargs="+", default=list(training_terrain_names()))
     p.add_argument("--seed", type=int, default=20)
     p.add_argument("--max-sim-time", type=float, default=None)
+    p.add_argument("--config", help="a SimConfig YAML file (default: the defaults)")
     args = p.parse_args()
-    stuck = record_stuck_stances(args.terrains, args.policy, args.seed, args.max_sim_time)
+    try:
+        sim = config_option(SimConfig, args.config)
+    except InputError as e:  # one line and status 2, as footdrake's commands do
+        print(f"footdrake: error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+    stuck = record_stuck_stances(args.terrains, args.policy, args.seed, args.max_sim_time, sim)
     roll_limit = float(JOINT_LIMITS[0, 0, 1]) - LIMITS_MARGIN
     print(f"{len(stuck)} stuck stances of {args.policy}, seed {args.seed}; at the lowest body "
           f"tried, the tests no candidate passes, and the lift-off's hip roll "

@@ -78,6 +78,14 @@ def test_decision_latency_example_times_the_gaps(tmp_path):
     assert all(0.0 < ms < 100.0 for ms, _ in rows.values()), f"implausible times: {rows}"
 
 
+def test_stuck_stances_example_refuses_a_bad_config_in_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("recovery_turn: x\n")
+    p = _run("stuck_stances.py", "--config", bad, cwd=tmp_path)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert "recovery_turn" in p.stderr and "Traceback" not in p.stderr, p.stderr
+
+
 def test_stuck_falls_example_splits_the_falls(tmp_path, straddle_terrain):
     # On the straddle start every fall is a stuck re-placement; flat ground has none.
     terrain = straddle_terrain
@@ -100,5 +108,5 @@ def test_stuck_stances_example_diagnoses_the_stances(tmp_path, straddle_terrain)
     assert n >= 1 and sum(ln.startswith("  ") for ln in lines) == n, \
         f"one diagnosis line per stuck stance expected: {p.stdout}"
     freed = [ln for ln in lines if ": frees " in ln]
-    assert len(freed) == 4 and all(
+    assert len(freed) == 8 and all(
         0 <= int(ln.split(": frees ")[1].split()[0]) <= n for ln in freed), p.stdout
