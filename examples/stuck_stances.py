@@ -24,7 +24,8 @@ would free (some candidate reachable):
   any of the body heights the planner tried (one line each; the planner's own turn
   retries, ``recovery_turn``, go up to 0.16 by default).
 
-README (Results, "What still sticks") reports the run with the defaults.
+README (Results, "Most stuck stances are past the hip roll's reach") reports its runs with
+the defaults and with `recovery_turn: 0`.
 """
 
 import argparse
