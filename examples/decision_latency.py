@@ -164,29 +164,28 @@ def time_gaps(states, total, between, step, rounds=3):
     each kind of gap (the module docstring, ``--gaps``); ``between`` is a walking
     Simulator advanced by ``step`` simulated seconds for a step of physics."""
 
-    def physics():
+    def physics(_state):
         between.AdvanceTo(between.get_context().get_time() + step)
 
-    gaps = {"back to back": None, "after a step of physics": physics,
-            "after 50 ms asleep": lambda: time.sleep(0.05),
-            "after 50 ms of a busy loop": lambda: busy_wait(0.05)}
+    # label -> (the gap, given the state about to be decided; what then decides it)
+    gaps = {"back to back": (total, total),  # right after the same decision
+            "after a step of physics": (physics, total),
+            "after 50 ms asleep": (lambda _: time.sleep(0.05), total),
+            "after 50 ms of a busy loop": (lambda _: busy_wait(0.05), total)}
     cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     pinned, mine = None, set(cpus)
     if len(cpus) >= 2:
         os.sched_setaffinity(0, {cpus[0]})
         pinned = PinnedThread(cpus[1])
-        gaps["physics here, decision on an idle CPU"] = physics
+        gaps["physics here, decision on an idle CPU"] = (
+            physics, lambda s: pinned(lambda: total(s)))
     ms = {label: [] for label in gaps}
     try:
         for _ in range(rounds):
             for s in states:
-                for label, gap in gaps.items():
-                    if gap is None:
-                        total(s)  # back to back: right after the same decision
-                    else:
-                        gap()
-                    on_other = label.endswith("idle CPU")
-                    ms[label].append(pinned(lambda s=s: total(s)) if on_other else total(s))
+                for label, (gap, decide) in gaps.items():
+                    gap(s)
+                    ms[label].append(decide(s))
     finally:
         if pinned is not None:
             pinned.close()

@@ -73,16 +73,10 @@ def record_stuck_stances(terrains, policy: str, seed: int, max_sim_time=None,
     return stuck
 
 
-def tried_crawls(problem) -> list:
-    """The crawls of the planner's retries without stability margin, at each body height
-    it tried: the gait's, then those of its lower-body retries."""
-    return [replace(problem.crawl, stability_margin=0.0),
-            *step_planner.body_drop_crawls(problem)]
-
-
 def lowest_crawl(problem):
-    """The crawl of the planner's last retry: no stability margin, the body lowest."""
-    return tried_crawls(problem)[-1]
+    """The crawl of the planner's last retry at the walk's heading: no stability margin,
+    the body lowest."""
+    return step_planner.zero_margin_crawls(problem)[-1]
 
 
 def frees(feet, yaw, leg, problem, crawl, limits_margin=LIMITS_MARGIN, p_xy=None) -> bool:
@@ -102,8 +96,8 @@ def in_triangle_grid(tri: np.ndarray, n: int = 10) -> np.ndarray:
 
 def retries(feet, yaw, leg, problem) -> dict:
     """Which further retries free the stance (see the module docstring)."""
-    crawl = lowest_crawl(problem)
-    base = replace(problem.crawl, stability_margin=0.0)
+    tried = step_planner.zero_margin_crawls(problem)  # the body heights the planner tried
+    crawl, base = tried[-1], tried[0]  # the lowest body; the gait's, without margin
     h = problem.crawl.body_height
     return {
         "body anywhere in the support triangle": any(
@@ -117,10 +111,10 @@ def retries(feet, yaw, leg, problem) -> dict:
                   replace(base, body_height=h - d, max_body_tilt=2 * base.max_body_tilt))
             for d in (0.03, 0.04, 0.05)),
         "no margin to the joint limits, at a height the planner tried": any(
-            frees(feet, yaw, leg, problem, c, 0.0) for c in tried_crawls(problem)),
+            frees(feet, yaw, leg, problem, c, 0.0) for c in tried),
         **{f"body turned by {turn:g} rad either way, at a height the planner tried": any(
             frees(feet, yaw + sign * turn, leg, problem, c)
-            for sign in (1, -1) for c in tried_crawls(problem)) for turn in TURNS},
+            for sign in (1, -1) for c in tried) for turn in TURNS},
     }
 
 

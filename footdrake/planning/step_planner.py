@@ -127,27 +127,23 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     of reach while a wider one still offers footholds (5 of 23 such states on the training
     terrains, README).
     """
-    for fraction in RECOVERY_MARGIN_FRACTIONS:
-        crawl = problem.crawl if fraction == 1.0 else replace(
-            problem.crawl, stability_margin=fraction * problem.crawl.stability_margin)
-        state = initial_state(feet, yaw, crawl, leg)
-        candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
+
+    def attempt(heading, crawl):
+        state = initial_state(feet, heading, crawl, leg)
+        return state, make_candidates(state, problem.height_map, crawl, problem.candidates)
+
+    for crawl in _crawls_at_heading(problem):
+        state, candidates = attempt(yaw, crawl)
         if candidates.reachable.any():
             return state, candidates
-    crawls = body_drop_crawls(problem)
-    for crawl in crawls:
-        state = initial_state(feet, yaw, crawl, leg)
-        candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
-        if candidates.reachable.any():
-            return state, candidates
-    stuck = state, crawl, candidates
-    crawls = [replace(problem.crawl, stability_margin=0.0), *crawls]
-    for turned in recovery_headings(yaw, feet, problem):
+    stuck = state, crawl, candidates  # at the lowest body tried
+    headings = recovery_headings(yaw, feet, problem)
+    crawls = zero_margin_crawls(problem) if headings else []
+    for turned in headings:
         for crawl in crawls:
-            state = initial_state(feet, turned, crawl, leg)
-            candidates = make_candidates(state, problem.height_map, crawl, problem.candidates)
-            if candidates.reachable.any():
-                return state, candidates
+            turned_state, turned_candidates = attempt(turned, crawl)
+            if turned_candidates.reachable.any():
+                return turned_state, turned_candidates
     state, crawl, candidates = stuck
     scale, grid = problem.recovery_spacing_scale, problem.candidates
     if scale == 1.0:
@@ -156,6 +152,23 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
                    spacing_y=min(scale * grid.spacing_y, 0.1))
     wider = make_candidates(state, problem.height_map, crawl, wide)
     return state, (wider if wider.reachable.any() else candidates)
+
+
+def _crawls_at_heading(problem: PlanningProblem):
+    """The crawls candidates_with_recovery tries in turn at the planned heading: the full
+    stability margin, its fractions, then the lower-body retries.  Made one at a time: the
+    first one nearly always reaches a foothold, and the decision's hot path then pays for
+    no other."""
+    for fraction in RECOVERY_MARGIN_FRACTIONS:
+        yield problem.crawl if fraction == 1.0 else replace(
+            problem.crawl, stability_margin=fraction * problem.crawl.stability_margin)
+    yield from body_drop_crawls(problem)
+
+
+def zero_margin_crawls(problem: PlanningProblem) -> list[CrawlConfig]:
+    """The crawls without stability margin at each body height candidates_with_recovery
+    tries: the gait's, then those of the lower-body retries (the turn retries use them)."""
+    return [replace(problem.crawl, stability_margin=0.0), *body_drop_crawls(problem)]
 
 
 def recovery_headings(yaw: float, feet: np.ndarray, problem: PlanningProblem) -> list[float]:

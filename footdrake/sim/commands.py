@@ -41,9 +41,8 @@ def run_walk_command(args) -> int:
 def stuck_note(stuck: int, falls: int, sim: SimConfig) -> str:
     """What ``walk`` says on stderr when falls were re-placements of a stuck robot."""
     drop, turn = sim.recovery_body_drop, sim.recovery_turn
-    tried = [f"nor with the body {100 * drop:g} cm lower" if drop > 0 else "",
-             f"nor turned by up to {turn:g} rad" if turn > 0 else ""]
-    tried = "".join(f", {t}" for t in tried if t)
+    tried = ((f", nor with the body {100 * drop:g} cm lower" if drop > 0 else "")
+             + (f", nor turned by up to {turn:g} rad" if turn > 0 else ""))
     off = [name for name, value in (("recovery_body_drop", drop), ("recovery_turn", turn))
            if value == 0]
     hint = f"; {' and '.join(off)} in a --config file would try more first" if off else ""
