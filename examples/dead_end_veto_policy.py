@@ -7,8 +7,9 @@ Most of the experiment's falls are a robot left with no reachable foothold (READ
 "Most of our falls are a stuck robot"), which the one-step lookahead of eq. 4 does not
 see coming.  This policy ranks the candidates as the value policy does (R + gamma V-hat),
 then walks down that ranking and takes the first candidate after which the next leg of
-the crawl still has a reachable candidate, as the planner would look for one (its
-recovery loop, the stability margin relaxed down to zero; the heading kept).  If none of
+the crawl (or, as the planner would try, another leg) still has a reachable candidate, as
+the planner would look for one (its recovery loop: the stability margin relaxed down to
+zero, the body lowered and turned).  If none of
 the first ``depth`` candidates passes, it takes the value policy's own choice.
 
 ``Proposed`` and ``Lee2006`` are the factories, for the two value functions; each gets the
@@ -21,7 +22,7 @@ import numpy as np
 
 from footdrake.learning.model import default_model_path, load_model
 from footdrake.learning.policies import ValueFunctionPolicy
-from footdrake.planning.step_planner import PlanningProblem, candidates_with_recovery
+from footdrake.planning.step_planner import PlanningProblem, candidates_for_some_leg
 
 
 class DeadEndVetoPolicy:
@@ -48,7 +49,7 @@ class DeadEndVetoPolicy:
         yaw = float(state.rpy_WB[2])
         for rank, k in enumerate(ranked[:self.depth]):
             nxt = candidates.next_states[int(k)]
-            _, after = candidates_with_recovery(nxt.p_WF, yaw, nxt.swing_leg, problem)
+            _, after = candidates_for_some_leg(nxt.p_WF, yaw, nxt.swing_leg, problem)
             if after.reachable.any():
                 self.vetoed += rank > 0
                 return int(k)

@@ -7,7 +7,8 @@ Walks ``--policy`` once on each terrain (default: the 12 training terrains with 
 about a minute; never the test terrains unless named) with the default SimConfig (or
 ``--config``'s; ``recovery_turn: 0`` there gives the stances before the turn retries), and
 keeps every stance in which the planner found no reachable candidate even after its
-recovery retries (planning/step_planner.candidates_with_recovery): the robot is then
+recovery retries (planning/step_planner.candidates_for_some_leg: the lower body, the
+turns and, with ``recovery_other_legs``, the other legs): the robot is then
 re-placed where it stood and the fall is counted.  For each stance, at the lowest body the
 planner tried, it prints which reachability tests fail for every candidate
 (``Candidates.reach_tests``: the swing foot's lift-off point and the foothold from the
@@ -55,7 +56,7 @@ def record_stuck_stances(terrains, policy: str, seed: int, max_sim_time=None,
     """Walks ``policy`` on each terrain (with SimConfig ``sim``, default the defaults);
     returns (feet, yaw, leg, problem) of every stance the planner's recovery left without
     a reachable candidate."""
-    real, stuck = step_planner.candidates_with_recovery, []
+    real, stuck = step_planner.candidates_for_some_leg, []
 
     def recording(feet, yaw, leg, problem):
         state, candidates = real(feet, yaw, leg, problem)
@@ -63,13 +64,13 @@ def record_stuck_stances(terrains, policy: str, seed: int, max_sim_time=None,
             stuck.append((np.array(feet), yaw, leg, problem))
         return state, candidates
 
-    step_planner.candidates_with_recovery = recording  # next_step looks it up per call
+    step_planner.candidates_for_some_leg = recording  # next_step looks it up per call
     try:
         for terrain in terrains:
             simulate_walk(WalkConfig(terrain=terrain, policy=policy, seed=seed,
                                      max_sim_time=max_sim_time, sim=sim or SimConfig()))
     finally:
-        step_planner.candidates_with_recovery = real
+        step_planner.candidates_for_some_leg = real
     return stuck
 
 

@@ -256,7 +256,7 @@ def test_dead_end_veto_example_skips_a_first_choice_that_leads_nowhere(monkeypat
         state, cands, hm, goal), "no dead end ahead: the value policy's own choice"
 
     module = __import__("sys").modules[type(veto).__module__]
-    real = module.candidates_with_recovery
+    real = module.candidates_for_some_leg
 
     def dead_end_after_first(feet, yaw, leg, problem):
         s, c = real(feet, yaw, leg, problem)
@@ -264,6 +264,6 @@ def test_dead_end_veto_example_skips_a_first_choice_that_leads_nowhere(monkeypat
             c = dataclasses.replace(c, reachable=np.zeros_like(c.reachable))
         return s, c
 
-    monkeypatch.setattr(module, "candidates_with_recovery", dead_end_after_first)
+    monkeypatch.setattr(module, "candidates_for_some_leg", dead_end_after_first)
     assert veto.choose(state, cands, hm, goal) == second, "the dead end was not skipped"
     assert veto.vetoed == 1

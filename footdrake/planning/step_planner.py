@@ -73,6 +73,8 @@ class PlanningProblem:
     """SimConfig.recovery_body_drop: how far the body is lowered to retry (0: not) [m]."""
     recovery_turn: float = RECOVERY_TURN
     """SimConfig.recovery_turn: the largest heading change tried to retry (0: none) [rad]."""
+    recovery_other_legs: bool = True
+    """SimConfig.recovery_other_legs: whether a stuck leg hands its step to another."""
 
     @staticmethod
     def for_walk(config, height_map: HeightMap, goal_xy) -> PlanningProblem:
@@ -82,7 +84,8 @@ class PlanningProblem:
                                config.candidates,
                                recovery_spacing_scale=config.recovery_spacing_scale,
                                recovery_body_drop=config.recovery_body_drop,
-                               recovery_turn=config.recovery_turn)
+                               recovery_turn=config.recovery_turn,
+                               recovery_other_legs=config.recovery_other_legs)
 
 
 def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
@@ -154,6 +157,28 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     return state, (wider if wider.reachable.any() else candidates)
 
 
+def candidates_for_some_leg(feet: np.ndarray, yaw: float, leg: int, problem: PlanningProblem):
+    """candidates_with_recovery for ``leg``; when no candidate is reachable and
+    ``problem.recovery_other_legs``, the same for the other legs in crawl order after
+    ``leg``, the first that reaches a foothold.  The state's swing_leg says which leg it
+    is; without one, ``leg``'s state and candidates.
+
+    A stuck leg is often one whose foot the others' stance has left out of reach; a step
+    of another leg moves the body to another support triangle, and the stuck leg may reach
+    again when its turn comes round (6 of the 10 stances proposed still got stuck in on
+    the training terrains had another leg with a reachable foothold, README)."""
+    state, candidates = candidates_with_recovery(feet, yaw, leg, problem)
+    if candidates.reachable.any() or not problem.recovery_other_legs:
+        return state, candidates
+    other = leg
+    for _ in range(3):
+        other = next_swing_leg(other)
+        other_state, other_candidates = candidates_with_recovery(feet, yaw, other, problem)
+        if other_candidates.reachable.any():
+            return other_state, other_candidates
+    return state, candidates
+
+
 def _crawls_at_heading(problem: PlanningProblem):
     """The crawls candidates_with_recovery tries in turn at the planned heading: the full
     stability margin, its fractions, then the lower-body retries.  Made one at a time: the
@@ -217,7 +242,8 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     yaw = heading_toward(problem.goal_xy, feet[:, :2].mean(0), plan.rpy_step[2],
                          problem.max_yaw_rate)
     t0 = time.perf_counter()
-    state, candidates = candidates_with_recovery(feet, yaw, leg, problem)
+    state, candidates = candidates_for_some_leg(feet, yaw, leg, problem)
+    leg = state.swing_leg
     if not candidates.reachable.any():
         # Hold still where we stand until the run loop re-places the robot.
         hold = standing_plan(feet, plan.p_WB_step, plan.rpy_step, plan.t_end, crawl.step_duration)

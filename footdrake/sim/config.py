@@ -92,8 +92,17 @@ class SimConfig:
     ranking by 0.3 to 0.6 per run on the training terrains (README, "Turning before giving
     up")."""
 
+    recovery_other_legs: bool = True
+    """When the crawl's next leg has no reachable foothold even after the retries above,
+    the planner tries the other three legs, in crawl order, with the same retries, and
+    swings the first one that reaches a foothold (the crawl then goes on from that leg)
+    before the robot counts as stuck (planning/step_planner.candidates_for_some_leg); false
+    does not (the experiment as reported before 2026-12-17's third run).  On the training
+    terrains it cut the falls of proposed, lee2006 and ranking by 0.2 to 0.6 per run
+    (README, "Another leg before giving up")."""
+
     MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0,
-                              "recovery_turn": 0.0}
+                              "recovery_turn": 0.0, "recovery_other_legs": False}
     """What a run record that lacks one of these settings was made with: the behaviour
     before the setting existed, which is not (recovery_body_drop, recovery_turn) or need
     not stay (recovery_spacing_scale) its default (experiment/evaluate.py reads it)."""
