@@ -58,8 +58,8 @@ def record_stuck_stances(terrains, policy: str, seed: int, max_sim_time=None,
     a reachable candidate."""
     real, stuck = step_planner.candidates_for_some_leg, []
 
-    def recording(feet, yaw, leg, problem):
-        state, candidates = real(feet, yaw, leg, problem)
+    def recording(feet, yaw, leg, problem, *handed_off):
+        state, candidates = real(feet, yaw, leg, problem, *handed_off)
         if not candidates.reachable.any():
             stuck.append((np.array(feet), yaw, leg, problem))
         return state, candidates

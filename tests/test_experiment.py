@@ -364,6 +364,13 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
         _eval(out2, sim=SimConfig(recovery_body_drop=0.0))
     _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
     assert fake_sim == [], "a record from before the turns resumes with them turned off"
+    rewrite_records(lambda c: c["sim"].pop("recovery_other_legs"))
+    with pytest.raises(InputError, match=r"recovery_other_legs = False but this evaluation "
+                                         r"has True"):
+        _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
+                                  recovery_other_legs=True))
+    _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
+    assert fake_sim == [], "a record from before the other legs resumes with them off"
 
 
 def test_evaluate_html_dir_one_recording_per_run(tmp_path, fake_sim):

@@ -23,6 +23,7 @@ from footdrake.planning.step_planner import (
     RECOVERY_TURN_STEP,
     PlannerState,
     PlanningProblem,
+    candidates_for_some_leg,
     candidates_with_recovery,
     next_step,
     recovery_headings,
@@ -187,6 +188,55 @@ def test_recovery_lowers_the_body_by_default_and_not_when_off():
         "the first retry lowers the body by half the drop"
     with pytest.raises(ValueError, match="recovery_body_drop"):
         SimConfig(recovery_body_drop=0.1)
+
+
+def test_a_stuck_leg_hands_its_step_to_the_next_leg_that_reaches_a_foothold():
+    # The stuck stance: LF reaches nothing, even with every retry of its own; RH, the leg
+    # after it in the crawl, does.  The planner then swings RH, and the crawl goes on from
+    # RH (RF next); with recovery_other_legs off (the default) the robot stays stuck.
+    sim, off, feet = _stuck_stance()
+    assert not off.recovery_other_legs and not sim.recovery_other_legs, \
+        "recovery_other_legs is meant to be off by default"
+    problem = replace(off, recovery_other_legs=True)
+    lf, rh = 0, 3
+    assert next_swing_leg(lf) == rh, "the test assumes RH follows LF in the crawl"
+    _, own = candidates_with_recovery(feet, 0.0, lf, problem)
+    assert not own.reachable.any(), "LF was meant to be stuck in this stance"
+    state, c = candidates_for_some_leg(feet, 0.0, lf, problem)
+    assert state.swing_leg == rh and c.reachable.sum() >= 10, \
+        f"expected RH to swing with footholds in reach, got leg {state.swing_leg} " \
+        f"with {c.reachable.sum()} reachable"
+    _, rh_own = candidates_with_recovery(feet, 0.0, rh, problem)
+    np.testing.assert_array_equal(c.p_WF, rh_own.p_WF,
+                                  err_msg="RH's candidates must be those it has on its own turn")
+    state_off, c_off = candidates_for_some_leg(feet, 0.0, lf, off)
+    assert state_off.swing_leg == lf and not c_off.reachable.any(), \
+        "with recovery_other_legs off the stuck leg's own (empty) candidates come back"
+
+    # In the planner: the step LF should take goes to RH, the next one to RF.
+    lh_step = replace(standing_plan(feet, np.array([0.0, 0.0, 0.105]), np.zeros(3), 0.0, 0.3),
+                      swing_leg=next_swing_leg(next_swing_leg(rh)), p_WF_target=feet[2])
+    assert next_swing_leg(lh_step.swing_leg) == lf
+    ps = next_step(PlannerState(lh_step), feet, NominalPolicy(), problem)
+    assert not ps.stuck and ps.plan.swing_leg == rh, \
+        f"the planner did not hand LF's step to RH (swing leg {ps.plan.swing_leg})"
+    assert c.reachable[ps.plan.candidate_index], "the handed-over step must be reachable"
+    assert ps.handed_off == (lf,), f"LF's hand-off was not remembered: {ps.handed_off}"
+    # Stuck again on its next turn, LF does not hand off a second time: RH's step did not
+    # free it, and handing off again can go round in a loop.  The robot is stuck.
+    again = next_step(replace(ps, plan=lh_step), feet, NominalPolicy(), problem)
+    assert again.stuck and again.handed_off == (), \
+        "a leg that already handed off its last turn must not hand off again"
+    state_again, _ = candidates_for_some_leg(feet, 0.0, lf, problem, handed_off=(lf,))
+    assert state_again.swing_leg == lf
+    # A leg that steps itself is forgotten.
+    lf_steps = next_step(replace(PlannerState(lh_step), handed_off=(lf,)),
+                         np.array([[0.13, 0.1, 0.0], [0.1, -0.1, 0.0], [-0.11, 0.1, 0.0],
+                                   [-0.14, -0.1, 0.0]]), NominalPolicy(), problem)
+    assert lf_steps.plan.swing_leg == lf and lf_steps.handed_off == (), \
+        f"LF stepped but is still remembered as handed off: {lf_steps.handed_off}"
+    assert next_step(PlannerState(lh_step), feet, NominalPolicy(), off).stuck, \
+        "with recovery_other_legs off the planner must report the robot stuck"
 
 
 def test_recovery_headings_turn_toward_the_goal_first_in_growing_steps():

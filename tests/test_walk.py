@@ -139,8 +139,7 @@ def test_a_stuck_robot_is_re_placed_counted_as_a_fall_and_named(run_cli, tmp_pat
     stuck, total = (int(w) for w in notes[0].split()[2:6:3])  # "K of the F falls ..."
     assert total == falls and 1 <= stuck <= falls, \
         f"the note ({notes[0]}) does not match the record's {falls} falls"
-    assert ("nor with the body 2 cm lower, nor turned by up to 0.16 rad, nor for any other "
-            "leg") in notes[0], \
+    assert "nor with the body 2 cm lower, nor turned by up to 0.16 rad)" in notes[0], \
         f"the note does not say that the default retries were tried: {notes[0]}"
 
 
@@ -148,15 +147,15 @@ def test_the_stuck_note_names_the_retries_tried_or_how_to_turn_them_on():
     from footdrake.sim.commands import stuck_note
     from footdrake.sim.config import SimConfig
 
-    both = stuck_note(1, 2, SimConfig(recovery_body_drop=0.015, recovery_turn=0.08))
+    both = stuck_note(1, 2, SimConfig(recovery_body_drop=0.015, recovery_turn=0.08,
+                                      recovery_other_legs=True))
     assert ("nor with the body 1.5 cm lower, nor turned by up to 0.08 rad, nor for any other "
             "leg") in both, both
     assert "--config" not in both, f"with every retry on there is nothing to turn on: {both}"
-    off = stuck_note(1, 2, SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
-                                     recovery_other_legs=False))
-    assert ("recovery_body_drop, recovery_turn and recovery_other_legs in a --config file "
-            "would try more") in off, \
+    off = stuck_note(1, 2, SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
+    assert "recovery_body_drop and recovery_turn in a --config file would try more" in off, \
         f"with the retries off, the note should say how to turn them on: {off}"
     assert "lower" not in off and "turned" not in off and "other leg" not in off, off
-    one = stuck_note(1, 2, SimConfig(recovery_other_legs=False))
-    assert "; recovery_other_legs in a --config file would try more" in one, one
+    default = stuck_note(1, 2, SimConfig())
+    assert "other leg" not in default and "--config" not in default, \
+        f"with the defaults, the note names the default retries only: {default}"

@@ -36,6 +36,9 @@ class PlannerState:
     stuck: bool = False
     """No candidate is reachable even without stability margin: the robot cannot go on by
     itself, and the run loop re-places it (counted as a fall-over, like the paper's)."""
+    handed_off: tuple[int, ...] = ()
+    """The legs that handed their last turn to another leg (candidates_for_some_leg),
+    which may not do so again before they step themselves."""
 
     def __deepcopy__(self, memo):
         # Immutable (frozen, arrays never written): pydrake copies abstract state on every
@@ -73,7 +76,7 @@ class PlanningProblem:
     """SimConfig.recovery_body_drop: how far the body is lowered to retry (0: not) [m]."""
     recovery_turn: float = RECOVERY_TURN
     """SimConfig.recovery_turn: the largest heading change tried to retry (0: none) [rad]."""
-    recovery_other_legs: bool = True
+    recovery_other_legs: bool = False
     """SimConfig.recovery_other_legs: whether a stuck leg hands its step to another."""
 
     @staticmethod
@@ -157,7 +160,8 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     return state, (wider if wider.reachable.any() else candidates)
 
 
-def candidates_for_some_leg(feet: np.ndarray, yaw: float, leg: int, problem: PlanningProblem):
+def candidates_for_some_leg(feet: np.ndarray, yaw: float, leg: int, problem: PlanningProblem,
+                            handed_off: tuple[int, ...] = ()):
     """candidates_with_recovery for ``leg``; when no candidate is reachable and
     ``problem.recovery_other_legs``, the same for the other legs in crawl order after
     ``leg``, the first that reaches a foothold.  The state's swing_leg says which leg it
@@ -166,9 +170,14 @@ def candidates_for_some_leg(feet: np.ndarray, yaw: float, leg: int, problem: Pla
     A stuck leg is often one whose foot the others' stance has left out of reach; a step
     of another leg moves the body to another support triangle, and the stuck leg may reach
     again when its turn comes round (6 of the 10 stances proposed still got stuck in on
-    the training terrains had another leg with a reachable foothold, README)."""
+    the training terrains had another leg with a reachable foothold; in the closed loop it
+    freed few for good, README, "Another leg before giving up").  But a leg
+    in ``handed_off`` (it handed its last turn to another and is stuck again) does not
+    hand off again: that other leg's step did not free it, and another would go round in
+    a loop (the leg before it stepping onto the same foothold, turn after turn).
+    """
     state, candidates = candidates_with_recovery(feet, yaw, leg, problem)
-    if candidates.reachable.any() or not problem.recovery_other_legs:
+    if candidates.reachable.any() or not problem.recovery_other_legs or leg in handed_off:
         return state, candidates
     other = leg
     for _ in range(3):
@@ -242,22 +251,27 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     yaw = heading_toward(problem.goal_xy, feet[:, :2].mean(0), plan.rpy_step[2],
                          problem.max_yaw_rate)
     t0 = time.perf_counter()
-    state, candidates = candidates_for_some_leg(feet, yaw, leg, problem)
-    leg = state.swing_leg
+    state, candidates = candidates_for_some_leg(feet, yaw, leg, problem, ps.handed_off)
+    turn_of, leg = leg, state.swing_leg  # whose turn it was; who swings
     if not candidates.reachable.any():
         # Hold still where we stand until the run loop re-places the robot.
         hold = standing_plan(feet, plan.p_WB_step, plan.rpy_step, plan.t_end, crawl.step_duration)
         return replace(ps, plan=replace(hold, index=plan.index + 1), footholds=footholds,
-                       failed_actions=failed, stuck=True, chosen_unreachable=False)
+                       failed_actions=failed, stuck=True, chosen_unreachable=False,
+                       handed_off=())
     k = candidate_index(policy.choose(state, candidates, problem.height_map, problem.goal_xy),
                         len(candidates))
     if latencies is not None:
         latencies.append(time.perf_counter() - t0)
+    # A leg that hands its turn to another is remembered until it steps itself.
+    handed_off = ps.handed_off
+    if handed_off or leg != turn_of:
+        handed_off = tuple(sorted((set(handed_off) | {turn_of}) - {leg}))
     target = candidates.p_WF[k]
     apex = float(swing_apex(problem.height_map, feet[leg], target, crawl.step_clearance))
     new_plan = StepPlan(plan.index + 1, leg, plan.t_end, crawl.step_duration, feet, target,
                         plan.p_WB_step, plan.rpy_step, candidates.swing_p_WB[k],
                         candidates.swing_rpy_WB[k], apex, k)
     return replace(ps, plan=new_plan, footholds=footholds, failed_actions=failed,
-                   decisions=ps.decisions + 1,
+                   decisions=ps.decisions + 1, handed_off=handed_off,
                    chosen_unreachable=not bool(candidates.reachable[k]))

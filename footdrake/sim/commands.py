@@ -40,14 +40,14 @@ def run_walk_command(args) -> int:
 
 def stuck_note(stuck: int, falls: int, sim: SimConfig) -> str:
     """What ``walk`` says on stderr when falls were re-placements of a stuck robot."""
-    drop, turn, legs = sim.recovery_body_drop, sim.recovery_turn, sim.recovery_other_legs
+    drop, turn = sim.recovery_body_drop, sim.recovery_turn
     tried = ((f", nor with the body {100 * drop:g} cm lower" if drop > 0 else "")
              + (f", nor turned by up to {turn:g} rad" if turn > 0 else "")
-             + (", nor for any other leg" if legs else ""))
-    off = [name for name, on in (("recovery_body_drop", drop > 0), ("recovery_turn", turn > 0),
-                                 ("recovery_other_legs", legs)) if not on]
-    names = " and ".join(filter(None, (", ".join(off[:-1]), off[-1]))) if off else ""
-    hint = f"; {names} in a --config file would try more first" if off else ""
+             + (", nor for any other leg" if sim.recovery_other_legs else ""))
+    # The hint names the retries that are on by default and were turned off.
+    off = [name for name, value in (("recovery_body_drop", drop), ("recovery_turn", turn))
+           if value == 0]
+    hint = f"; {' and '.join(off)} in a --config file would try more first" if off else ""
     return (f"{stuck} of the {falls} falls were a stuck robot (no reachable foothold, even "
             f"without stability margin{tried}{hint}) re-placed where it stood (README, "
             f"Candidates)")

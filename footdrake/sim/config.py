@@ -92,14 +92,15 @@ class SimConfig:
     ranking by 0.3 to 0.6 per run on the training terrains (README, "Turning before giving
     up")."""
 
-    recovery_other_legs: bool = True
+    recovery_other_legs: bool = False
     """When the crawl's next leg has no reachable foothold even after the retries above,
     the planner tries the other three legs, in crawl order, with the same retries, and
     swings the first one that reaches a foothold (the crawl then goes on from that leg)
-    before the robot counts as stuck (planning/step_planner.candidates_for_some_leg); false
-    does not (the experiment as reported before 2026-12-17's third run).  On the training
-    terrains it cut the falls of proposed, lee2006 and ranking by 0.2 to 0.6 per run
-    (README, "Another leg before giving up")."""
+    before the robot counts as stuck; a leg that handed off its last turn and is stuck
+    again does not hand off twice (planning/step_planner.candidates_for_some_leg).  False
+    (the default, the experiment's) does not: on the training terrains it cut the falls
+    of proposed, lee2006 and ranking by only 0.1 to 0.3 per run and moved no success rate
+    beyond the noise (README, "Another leg before giving up")."""
 
     MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0,
                               "recovery_turn": 0.0, "recovery_other_legs": False}
