@@ -23,7 +23,9 @@ would free (some candidate reachable):
   the body heights the planner tried;
 - the body turned by 0.04, 0.08, 0.16 or 0.3 rad either way from the walk's heading, at
   any of the body heights the planner tried (one line each; the planner's own turn
-  retries, ``recovery_turn``, go up to 0.16 by default).
+  retries, ``recovery_turn``, go up to 0.16 by default);
+- another leg, with all of the planner's retries, reaching a foothold (the retry of
+  ``recovery_other_legs``, off by default).
 
 README (Results, "Most stuck stances are past the hip roll's reach") reports its runs with
 the defaults and with `recovery_turn: 0`.
@@ -116,6 +118,9 @@ def retries(feet, yaw, leg, problem) -> dict:
         **{f"body turned by {turn:g} rad either way, at a height the planner tried": any(
             frees(feet, yaw + sign * turn, leg, problem, c)
             for sign in (1, -1) for c in tried) for turn in TURNS},
+        "another leg, with the planner's retries": any(
+            step_planner.candidates_with_recovery(feet, yaw, other, problem)[1].reachable.any()
+            for other in range(4) if other != leg),
     }
 
 
