@@ -7,9 +7,9 @@ Most of the experiment's falls are a robot left with no reachable foothold (READ
 "Most of our falls are a stuck robot"), which the one-step lookahead of eq. 4 does not
 see coming.  This policy ranks the candidates as the value policy does (R + gamma V-hat),
 then walks down that ranking and takes the first candidate after which the next leg of
-the crawl (or, as the planner would try, another leg) still has a reachable candidate, as
-the planner would look for one (its recovery loop: the stability margin relaxed down to
-zero, the body lowered and turned).  If none of
+the crawl (or, with ``recovery_other_legs``, another leg) still has a reachable
+candidate, as the planner would look for one (its recovery loop: the stability margin
+relaxed down to zero, the body lowered and turned).  If none of
 the first ``depth`` candidates passes, it takes the value policy's own choice.
 
 ``Proposed`` and ``Lee2006`` are the factories, for the two value functions; each gets the

@@ -118,9 +118,8 @@ def retries(feet, yaw, leg, problem) -> dict:
         **{f"body turned by {turn:g} rad either way, at a height the planner tried": any(
             frees(feet, yaw + sign * turn, leg, problem, c)
             for sign in (1, -1) for c in tried) for turn in TURNS},
-        "another leg, with the planner's retries": any(
-            step_planner.candidates_with_recovery(feet, yaw, other, problem)[1].reachable.any()
-            for other in range(4) if other != leg),
+        "another leg, with the planner's retries": step_planner.candidates_for_some_leg(
+            feet, yaw, leg, replace(problem, recovery_other_legs=True))[1].reachable.any(),
     }
 
 

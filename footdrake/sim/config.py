@@ -106,7 +106,8 @@ class SimConfig:
                               "recovery_turn": 0.0, "recovery_other_legs": False}
     """What a run record that lacks one of these settings was made with: the behaviour
     before the setting existed, which is not (recovery_body_drop, recovery_turn) or need
-    not stay (recovery_spacing_scale) its default (experiment/evaluate.py reads it)."""
+    not stay (recovery_spacing_scale, recovery_other_legs) its default
+    (experiment/evaluate.py reads it)."""
 
     def __post_init__(self):
         check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
