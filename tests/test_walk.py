@@ -159,3 +159,53 @@ def test_the_stuck_note_names_the_retries_tried_or_how_to_turn_them_on():
     default = stuck_note(1, 2, SimConfig())
     assert "other leg" not in default and "--config" not in default, \
         f"with the defaults, the note names the default retries only: {default}"
+
+
+def _wall(face_x: float = 0.3):
+    """A 20 cm wall across the path, its face at ``face_x``: too high to step over."""
+    from footdrake.terrain.terrain import Box, Terrain
+
+    return Terrain("wall", (0.0, 0.0), (1.2, 0.0), (Box((face_x + 0.05, 0.0, 0.1),
+                                                          (0.1, 2.0, 0.2)),))
+
+
+def test_a_robot_is_re_placed_clear_of_an_obstacle_it_walked_into():
+    from footdrake.robot.model import BODY_SIZE
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import (
+        REPLACE_CLEARANCE,
+        body_clear_of_terrain,
+        replacement_pose,
+        standing_pose,
+    )
+
+    sim, wall = SimConfig(), _wall(0.3)
+    free = standing_pose(wall, np.array([-0.2, 0.0]), 0.0, sim)
+    assert body_clear_of_terrain(wall, free), "a body 35 cm from the wall must be clear"
+    np.testing.assert_array_equal(replacement_pose(wall, np.array([-0.2, 0.0]), 0.0, sim).p_WB,
+                                  free.p_WB, err_msg="a clear spot must not be moved")
+    # Body centre 14 cm from the face: its front (15 cm ahead) stands in the wall.
+    into = np.array([0.16, 0.0])
+    assert not body_clear_of_terrain(wall, standing_pose(wall, into, 0.0, sim))
+    pose = replacement_pose(wall, into, 0.0, sim)
+    front = pose.p_WB[0] + 0.5 * BODY_SIZE[0]
+    assert body_clear_of_terrain(wall, pose) and front <= 0.3 - REPLACE_CLEARANCE + 1e-9, \
+        f"the re-placed body's front is at x = {front:.3f}, the wall's face at 0.3"
+    assert front > 0.3 - REPLACE_CLEARANCE - 0.011, \
+        f"moved back farther than needed (front at x = {front:.3f})"
+    assert pose.p_WB[1] == pytest.approx(0.0, abs=1e-9), "moved back along the heading only"
+
+
+def test_a_robot_at_a_wall_counts_each_bump_once_not_every_check(tmp_path):
+    # Re-placed where it stood, the body would touch the wall at once and count a fall
+    # every 0.1 s check (about 40 in these 8 s); re-placed clear of it, a fall is a new
+    # walk into the wall.
+    path = tmp_path / "wall.json"
+    wall = _wall(0.3)
+    path.write_text(json.dumps({
+        "format": "footdrake-terrain/1", "name": "wall", "start": [0, 0], "goal": [1.2, 0],
+        "boxes": [{"center": list(b.center), "size": list(b.size)} for b in wall.boxes]}))
+    out = simulate_walk(WalkConfig(terrain=str(path), policy="nominal", seed=0,
+                                   max_sim_time=8.0))
+    assert 1 <= out.record["falls"] <= 12, \
+        f"{out.record['falls']} falls in 8 s at the wall: re-placed into it again and again?"

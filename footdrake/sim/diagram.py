@@ -25,8 +25,14 @@ from footdrake.monitor.contact_monitor import ContactMonitor
 from footdrake.planning.planner_system import FootholdPlanner
 from footdrake.planning.policy import FootholdPolicy
 from footdrake.planning.step_planner import PlannerState, PlanningProblem, standing_plan
-from footdrake.robot.kinematics import feet_in_body
-from footdrake.robot.model import BODY_NAME, JOINT_NAMES, legs_inverse_kinematics, urdf_path
+from footdrake.robot.kinematics import feet_in_body, rpy_to_matrix
+from footdrake.robot.model import (
+    BODY_NAME,
+    BODY_SIZE,
+    JOINT_NAMES,
+    legs_inverse_kinematics,
+    urdf_path,
+)
 from footdrake.sim.config import PlantConfig, SimConfig
 from footdrake.terrain.heightmap import HeightMap
 from footdrake.terrain.scene import AddTerrain
@@ -63,6 +69,48 @@ def standing_pose(terrain: Terrain, xy: np.ndarray, yaw: float, config: SimConfi
     p_WB = np.concatenate([p_WF[:, :2].mean(0), [p_step[2]]])
     q, _ = legs_inverse_kinematics(feet_in_body(p_WF, p_WB, rpy))
     return StandingPose(p_WB, rpy, p_WF, q.reshape(12))
+
+
+REPLACE_CLEARANCE = 0.02
+"""How far around its footprint a re-placed body box must be clear of the terrain [m]:
+a body flush against a wall's face touches it."""
+
+# The body box's bottom face grown by REPLACE_CLEARANCE on every side, sampled every
+# centimetre, in the body frame.
+_FOOTPRINT = BODY_SIZE[:2] + 2 * REPLACE_CLEARANCE
+_BODY_BOTTOM_B = np.stack(np.meshgrid(
+    np.linspace(-0.5, 0.5, int(round(_FOOTPRINT[0] / 0.01)) + 1) * _FOOTPRINT[0],
+    np.linspace(-0.5, 0.5, int(round(_FOOTPRINT[1] / 0.01)) + 1) * _FOOTPRINT[1],
+    [-0.5 * BODY_SIZE[2]], indexing="ij"), -1).reshape(-1, 3)
+
+
+def body_clear_of_terrain(terrain: Terrain, pose: StandingPose) -> bool:
+    """Whether the body box of ``pose`` is clear of the true terrain: every point of its
+    bottom face, grown by REPLACE_CLEARANCE and sampled every centimetre, above the
+    terrain under it.  A box the body would stand in or against (a wall it walked into)
+    covers some of them."""
+    p_W = pose.p_WB + _BODY_BOTTOM_B @ rpy_to_matrix(pose.rpy_WB).T
+    return bool((p_W[:, 2] > terrain.height_at(p_W[:, :2])).all())
+
+
+REPLACE_BACKOFF = 0.30
+"""The farthest a re-placed robot is moved back to clear its body of the terrain [m]."""
+
+
+def replacement_pose(terrain: Terrain, xy: np.ndarray, yaw: float,
+                     config: SimConfig) -> StandingPose:
+    """Where a fallen or stuck robot is re-placed: standing at ``xy`` facing ``yaw``
+    (DESIGN.md section 5), or, where its body box would stand in the terrain there (it
+    walked into an obstacle too high to step over), as little behind ``xy`` as clears it,
+    in 1 cm steps up to REPLACE_BACKOFF.  Re-placed into the obstacle, the body would
+    touch it at once and count a new fall every check of the run loop."""
+    xy = np.asarray(xy, float)
+    back = -np.array([np.cos(yaw), np.sin(yaw)])
+    for k in range(int(round(REPLACE_BACKOFF / 0.01)) + 1):
+        pose = standing_pose(terrain, xy + 0.01 * k * back, yaw, config)
+        if body_clear_of_terrain(terrain, pose):
+            return pose
+    return standing_pose(terrain, xy, yaw, config)  # no clear spot behind: where it was
 
 
 def set_walk_pose(walk, root_context, pose: StandingPose) -> None:

@@ -3,7 +3,8 @@
 The run loop advances the Simulator in short chunks; between chunks it checks the goal
 line and the ContactMonitor's fall flag.  After a fall the robot is re-placed upright in
 its standing pose at its current (x, y), facing the goal, and the run continues (the
-paper's protocol); the fall stays counted.
+paper's protocol); the fall stays counted.  Where its body would stand in an obstacle
+there, it is re-placed just behind it (diagram.replacement_pose).
 """
 
 from __future__ import annotations
@@ -20,7 +21,13 @@ from footdrake.monitor.events import CHANNELS
 from footdrake.planning.policy import PolicyChoiceError
 from footdrake.planning.registry import is_plugin, make_policy, plugin_error, policy_label
 from footdrake.sim.config import SimConfig
-from footdrake.sim.diagram import MakeWalkDiagram, WalkDiagram, set_walk_pose, standing_pose
+from footdrake.sim.diagram import (
+    MakeWalkDiagram,
+    WalkDiagram,
+    replacement_pose,
+    set_walk_pose,
+    standing_pose,
+)
 from footdrake.terrain.builtin import resolve_terrain
 from footdrake.terrain.terrain import Terrain
 
@@ -66,13 +73,14 @@ def body_xy(walk: WalkDiagram, context) -> np.ndarray:
 
 
 def replace_after_fall(walk: WalkDiagram, simulator, goal_xy, stuck: bool = False) -> None:
-    """Re-places the robot upright at its current (x, y), facing the goal; ``stuck`` when
-    the planner found no reachable foothold (then the fall is counted here)."""
+    """Re-places the robot upright at its current (x, y), facing the goal (or just behind
+    it, where its body would stand in an obstacle: diagram.replacement_pose); ``stuck``
+    when the planner found no reachable foothold (then the fall is counted here)."""
     context = simulator.get_mutable_context()
     t = context.get_time()
     xy = body_xy(walk, context)[:2]
     d = np.asarray(goal_xy, float) - xy
-    pose = standing_pose(walk.terrain, xy, float(np.arctan2(d[1], d[0])), walk.config)
+    pose = replacement_pose(walk.terrain, xy, float(np.arctan2(d[1], d[0])), walk.config)
     set_walk_pose(walk, context, pose)
     planner_context = walk.planner.GetMyMutableContextFromRoot(context)
     old = walk.planner.get_planner_state(planner_context)
