@@ -110,3 +110,22 @@ def test_stuck_stances_example_diagnoses_the_stances(tmp_path, straddle_terrain)
     freed = [ln for ln in lines if ": frees " in ln]
     assert len(freed) == 9 and all(
         0 <= int(ln.split(": frees ")[1].split()[0]) <= n for ln in freed), p.stdout
+
+
+def test_made_up_terrains_example_writes_the_same_readable_files(tmp_path):
+    from footdrake.terrain.io import load_terrain
+
+    p = _run("made_up_terrains.py", "--out", "a", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    files = sorted((tmp_path / "a").glob("*.json"))
+    assert len(files) == 14, f"expected the 14 terrain files, got {[f.name for f in files]}"
+    terrains = {f.stem: load_terrain(f) for f in files}
+    assert {t.name for t in terrains.values()} == set(terrains), "file stems must be the names"
+    assert len(terrains["grid"].boxes) > 30 and len(terrains["wall"].boxes) == 1
+    assert _run("made_up_terrains.py", "--out", "b", cwd=tmp_path).returncode == 0
+    assert all(f.read_bytes() == (tmp_path / "b" / f.name).read_bytes() for f in files), \
+        "the same seed must write the same files"
+    (tmp_path / "plain").write_text("x")
+    bad = _run("made_up_terrains.py", "--out", "plain", cwd=tmp_path)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "plain" in bad.stderr, \
+        bad.stderr
