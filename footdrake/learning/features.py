@@ -29,7 +29,12 @@ from footdrake.errors import check_ranges
 from footdrake.fastmath import reduce_last
 from footdrake.planning.state import StateBatch
 from footdrake.robot.kinematics import rpy_to_matrix
-from footdrake.robot.model import BODY_SIZE, SHANK_LENGTH, THIGH_LENGTH, p_BH
+from footdrake.robot.model import (
+    SHANK_LENGTH,
+    THIGH_LENGTH,
+    body_bottom_points,
+    p_BH,
+)
 from footdrake.terrain.heightmap import HeightMap
 
 LINEAR_FEATURE_NAMES: tuple[str, ...] = (
@@ -153,9 +158,7 @@ def feet_goal_distance(p_WF: np.ndarray, goal_xy: np.ndarray) -> np.ndarray:
 
 
 # Bottom face of the body: a 5 x 3 grid in the body frame.
-_BX, _BY = np.meshgrid(np.linspace(-0.5, 0.5, 5) * BODY_SIZE[0],
-                       np.linspace(-0.5, 0.5, 3) * BODY_SIZE[1])
-_P_B_BOTTOM = np.stack([_BX.ravel(), _BY.ravel(), np.full(_BX.size, -0.5 * BODY_SIZE[2])], -1)
+_P_B_BOTTOM = body_bottom_points(5, 3)
 
 
 def body_clearance(p_WB: np.ndarray, rpy_WB: np.ndarray, height_map: HeightMap) -> np.ndarray:

@@ -86,6 +86,15 @@ def within_limits(angles, bounds, ok: np.ndarray) -> np.ndarray:
     return ok
 
 
+def body_bottom_points(nx: int, ny: int, grow: float = 0.0) -> np.ndarray:
+    """(nx * ny, 3) points of the body box's bottom face, grown by ``grow`` on every side,
+    on an nx x ny grid spanning it (corners included), in the body frame."""
+    size = BODY_SIZE[:2] + 2 * grow
+    x, y = np.meshgrid(np.linspace(-0.5, 0.5, nx) * size[0], np.linspace(-0.5, 0.5, ny) * size[1],
+                       indexing="ij")
+    return np.stack([x.ravel(), y.ravel(), np.full(x.size, -0.5 * BODY_SIZE[2])], -1)
+
+
 def urdf_path() -> Path:
     """Path of models/quadruped.urdf, from a checkout or an installed wheel."""
     return Path(str(resources.files("footdrake.models").joinpath("quadruped.urdf")))

@@ -30,6 +30,7 @@ from footdrake.robot.model import (
     BODY_NAME,
     BODY_SIZE,
     JOINT_NAMES,
+    body_bottom_points,
     legs_inverse_kinematics,
     urdf_path,
 )
@@ -77,11 +78,9 @@ a body flush against a wall's face touches it."""
 
 # The body box's bottom face grown by REPLACE_CLEARANCE on every side, sampled every
 # centimetre, in the body frame.
-_FOOTPRINT = BODY_SIZE[:2] + 2 * REPLACE_CLEARANCE
-_BODY_BOTTOM_B = np.stack(np.meshgrid(
-    np.linspace(-0.5, 0.5, int(round(_FOOTPRINT[0] / 0.01)) + 1) * _FOOTPRINT[0],
-    np.linspace(-0.5, 0.5, int(round(_FOOTPRINT[1] / 0.01)) + 1) * _FOOTPRINT[1],
-    [-0.5 * BODY_SIZE[2]], indexing="ij"), -1).reshape(-1, 3)
+_BODY_BOTTOM_B = body_bottom_points(
+    *(int(round((BODY_SIZE[i] + 2 * REPLACE_CLEARANCE) / 0.01)) + 1 for i in range(2)),
+    grow=REPLACE_CLEARANCE)
 
 
 def body_clear_of_terrain(terrain: Terrain, pose: StandingPose) -> bool:
@@ -105,12 +104,13 @@ def replacement_pose(terrain: Terrain, xy: np.ndarray, yaw: float,
     in 1 cm steps up to REPLACE_BACKOFF.  Re-placed into the obstacle, the body would
     touch it at once and count a new fall every check of the run loop."""
     xy = np.asarray(xy, float)
+    here = standing_pose(terrain, xy, yaw, config)
     back = -np.array([np.cos(yaw), np.sin(yaw)])
     for k in range(int(round(REPLACE_BACKOFF / 0.01)) + 1):
-        pose = standing_pose(terrain, xy + 0.01 * k * back, yaw, config)
+        pose = here if k == 0 else standing_pose(terrain, xy + 0.01 * k * back, yaw, config)
         if body_clear_of_terrain(terrain, pose):
             return pose
-    return standing_pose(terrain, xy, yaw, config)  # no clear spot behind: where it was
+    return here  # no clear spot behind: where it was
 
 
 def set_walk_pose(walk, root_context, pose: StandingPose) -> None:
