@@ -32,9 +32,11 @@ wrappers; nested ones count inside their callers too) and prints their medians.
 
 ``--gaps`` asks whether it is the physics that makes a decision in the walk slow: it
 replays the walk's decisions, each after a different kind of gap: none (right after the
-same decision); a step of physics; 50 ms asleep; 50 ms of a plain-Python busy loop, which
-touches almost no code or data; and, with two or more CPUs, a step of physics on this CPU
-and the decision on a thread pinned to another, idle one.  The gaps take turns decision
+same decision); a step of physics; 50 ms asleep; 2, 10 and 50 ms of a plain-Python busy
+loop, which touches almost no code or data (if the decision still slows down, and more
+the longer the loop, the machine, not the gap's work, cools its caches); and, with two or
+more CPUs, a step of physics on this CPU and the decision on a thread pinned to another,
+idle one.  The gaps take turns decision
 by decision, three rounds over the decisions, so that a machine's slow moments fall on all
 of them alike; it prints each gap's median and its ratio to back to back.
 """
@@ -171,6 +173,8 @@ def time_gaps(states, total, between, step, rounds=3):
     gaps = {"back to back": (total, total),  # right after the same decision
             "after a step of physics": (physics, total),
             "after 50 ms asleep": (lambda _: time.sleep(0.05), total),
+            "after 2 ms of a busy loop": (lambda _: busy_wait(0.002), total),
+            "after 10 ms of a busy loop": (lambda _: busy_wait(0.01), total),
             "after 50 ms of a busy loop": (lambda _: busy_wait(0.05), total)}
     cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     pinned, mine = None, set(cpus)

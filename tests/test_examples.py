@@ -70,6 +70,7 @@ def test_decision_latency_example_times_the_gaps(tmp_path):
         label, ms, ratio = line.rsplit(maxsplit=2)
         rows[label.strip()] = (float(ms), float(ratio))
     expected = {"back to back", "after a step of physics", "after 50 ms asleep",
+                "after 2 ms of a busy loop", "after 10 ms of a busy loop",
                 "after 50 ms of a busy loop"}
     if len(os.sched_getaffinity(0)) >= 2:
         expected.add("physics here, decision on an idle CPU")
