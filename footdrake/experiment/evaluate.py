@@ -47,6 +47,7 @@ from footdrake.planning.registry import (
     policy_source_sha256,
 )
 from footdrake.sim.record import record_problem
+from footdrake.terrain.builtin import resolve_terrain
 
 RUN_FORMAT = "footdrake-run/1"
 SUMMARY_FORMAT = "footdrake-evaluate/1"
@@ -97,23 +98,6 @@ def terrain_label(spec: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]", "_", base) or "terrain"
 
 
-def _bundled_model_path() -> str | None:
-    """The model file shipped with the package, if there is one."""
-    try:
-        from footdrake.learning import model as learning_model
-    except ImportError:
-        learning_model = None
-    for name in ("default_model_path", "bundled_model_path"):
-        fn = getattr(learning_model, name, None)
-        if callable(fn):
-            p = fn()
-            return str(p) if p is not None and os.path.isfile(p) else None
-    from importlib import resources
-
-    p = resources.files("footdrake.data") / "model.json"
-    return str(p) if p.is_file() else None
-
-
 def resolve_model(model: str | None) -> tuple[str | None, str | None]:
     """(path to pass to the workers, its SHA-256), for ``--model`` or the bundled model.
 
@@ -121,7 +105,12 @@ def resolve_model(model: str | None) -> tuple[str | None, str | None]:
     model both are None (policies that need a model then fail in the simulator).
     """
     if model is None:
-        path = _bundled_model_path()
+        # Imported here: the learning stack (scikit-learn, pydrake's solvers) takes about a
+        # second to load, which a bad --terrains or --out should not wait for.
+        from footdrake.learning.model import default_model_path
+
+        bundled = default_model_path()
+        path = str(bundled) if bundled.is_file() else None
     else:
         if not os.path.isfile(model):
             raise InputError("--model", str(model), "no such file")
@@ -166,10 +155,6 @@ def plan_runs(terrains: Sequence[str], policies: Sequence[str], runs: int,
 def _validate_terrains(terrains: Sequence[str]) -> dict[str, str | None]:
     """Fails fast on bad terrains (before any worker starts); returns the SHA-256 of each
     terrain file (None for built-in terrains)."""
-    try:
-        from footdrake.terrain.builtin import resolve_terrain
-    except ImportError:  # terrain registry not available: the workers will report
-        resolve_terrain = None
     hashes: dict[str, str | None] = {}
     for t in terrains:
         if is_terrain_file(t):
@@ -178,8 +163,7 @@ def _validate_terrains(terrains: Sequence[str]) -> dict[str, str | None]:
             hashes[t] = file_sha256(t)
         else:
             hashes[t] = None
-        if resolve_terrain is not None:
-            resolve_terrain(t, "--terrains")  # raises InputError naming the terrain or file
+        resolve_terrain(t, "--terrains")  # raises InputError naming the terrain or file
     return hashes
 
 
