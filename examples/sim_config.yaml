@@ -44,4 +44,5 @@ check_period: 0.1           # how often the run loop checks for the goal and fal
 recovery_spacing_scale: 1.0 # >1: a wider grid before a robot with no reachable foothold is stuck
 recovery_body_drop: 0.02    # lower the body by half of this, then all of it [m], before that (0: not)
 recovery_turn: 0.16         # then turn the body by 0.04, 0.08, ... up to this [rad], toward the goal first (0: not)
+recovery_stance_heading: true  # then turn the body to the heading the stance points along (false: not)
 recovery_other_legs: false  # true: then try the other legs, in crawl order, and swing the first that reaches a foothold

@@ -8,7 +8,8 @@ about a minute; never the test terrains unless named) with the default SimConfig
 ``--config``'s; ``recovery_turn: 0`` there gives the stances before the turn retries), and
 keeps every stance in which the planner found no reachable candidate even after its
 recovery retries (planning/step_planner.candidates_for_some_leg: the lower body, the
-turns and, with ``recovery_other_legs``, the other legs): the robot is then
+turns, with ``recovery_stance_heading`` the stance's own heading and, with
+``recovery_other_legs``, the other legs): the robot is then
 re-placed where it stood and the fall is counted.  For each stance, at the lowest body the
 planner tried, it prints which reachability tests fail for every candidate
 (``Candidates.reach_tests``: the swing foot's lift-off point and the foothold from the
@@ -24,6 +25,9 @@ would free (some candidate reachable):
 - the body turned by 0.04, 0.08, 0.16 or 0.3 rad either way from the walk's heading, at
   any of the body heights the planner tried (one line each; the planner's own turn
   retries, ``recovery_turn``, go up to 0.16 by default);
+- the body turned to the heading the stance itself points along, from its hind feet to
+  its front feet, at any of the body heights the planner tried (the retry of
+  ``recovery_stance_heading``, off by default);
 - another leg, with all of the planner's retries, reaching a foothold (the retry of
   ``recovery_other_legs``, off by default).
 
@@ -118,6 +122,10 @@ def retries(feet, yaw, leg, problem) -> dict:
         **{f"body turned by {turn:g} rad either way, at a height the planner tried": any(
             frees(feet, yaw + sign * turn, leg, problem, c)
             for sign in (1, -1) for c in tried) for turn in TURNS},
+        "the stance's own heading, at a height the planner tried":
+            step_planner.candidates_with_recovery(
+                feet, yaw, leg, replace(problem, recovery_stance_heading=True))[1]
+            .reachable.any(),
         "another leg, with the planner's retries": step_planner.candidates_for_some_leg(
             feet, yaw, leg, replace(problem, recovery_other_legs=True))[1].reachable.any(),
     }

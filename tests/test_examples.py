@@ -109,7 +109,7 @@ def test_stuck_stances_example_diagnoses_the_stances(tmp_path, straddle_terrain)
     assert n >= 1 and sum(ln.startswith("  ") for ln in lines) == n, \
         f"one diagnosis line per stuck stance expected: {p.stdout}"
     freed = [ln for ln in lines if ": frees " in ln]
-    assert len(freed) == 9 and all(
+    assert len(freed) == 10 and all(
         0 <= int(ln.split(": frees ")[1].split()[0]) <= n for ln in freed), p.stdout
 
 

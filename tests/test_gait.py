@@ -20,13 +20,17 @@ from footdrake.gait.swing import swing_apex, swing_position
 from footdrake.planning.candidates import make_candidates
 from footdrake.planning.policy import NominalPolicy
 from footdrake.planning.step_planner import (
+    RECOVERY_STANCE_MAX_OFF_GOAL,
     RECOVERY_TURN_STEP,
     PlannerState,
     PlanningProblem,
+    angle_difference,
     candidates_for_some_leg,
     candidates_with_recovery,
     next_step,
     recovery_headings,
+    stance_heading,
+    stance_headings,
     standing_plan,
 )
 from footdrake.planning.transition import initial_state
@@ -139,7 +143,8 @@ def test_margin_wider_than_the_inradius_puts_the_body_at_the_incentre():
 
 
 def _stuck_stance():
-    """(SimConfig, PlanningProblem on flat ground without the lower-body retry, feet): feet
+    """(SimConfig, PlanningProblem on flat ground without the lower-body, turn and stance
+    heading retries, feet): feet
     scattered so that, for the LF leg, no candidate of the 6 mm grid is reachable even
     without stability margin, while a 12 mm grid or a lower body has some (found by a
     seeded random search over stances)."""
@@ -151,7 +156,8 @@ def _stuck_stance():
     feet = np.array([[0.104, 0.121, 0.0], [0.147, -0.061, 0.0], [-0.188, 0.051, 0.0],
                      [-0.083, -0.082, 0.0]])
     return sim, PlanningProblem(hm, np.array([2.0, 0.0]), sim.crawl, sim.candidates,
-                                recovery_body_drop=0.0, recovery_turn=0.0), feet
+                                recovery_body_drop=0.0, recovery_turn=0.0,
+                                recovery_stance_heading=False), feet
 
 
 def test_recovery_tries_a_wider_grid_only_when_asked():
@@ -276,7 +282,8 @@ def test_recovery_turns_the_body_to_free_a_stance_past_the_hip_rolls_reach():
         [0.9968082324500058, 0.18077127493765108, 0.0344292077145735],
         [0.9357594334622938, -0.02481684887001614, 0.034001242689147095]])
     yaw, leg = -0.04211561798040309, 2
-    problem = PlanningProblem.for_walk(replace(sim, recovery_turn=0.0), hm, terrain.goal)
+    problem = PlanningProblem.for_walk(
+        replace(sim, recovery_turn=0.0, recovery_stance_heading=False), hm, terrain.goal)
     _, stuck = candidates_with_recovery(feet, yaw, leg, problem)
     assert not stuck.reachable.any(), "the recorded stance was meant to be stuck without turns"
     state, c = candidates_with_recovery(feet, yaw, leg, replace(problem, recovery_turn=0.16))
@@ -287,6 +294,92 @@ def test_recovery_turns_the_body_to_free_a_stance_past_the_hip_rolls_reach():
         "the body turned by something other than a whole number of retry steps"
     assert np.allclose(c.swing_rpy_WB[:, 2], state.rpy_WB[2]), \
         "the candidates' swing poses must keep the turned heading"
+
+
+def test_stance_heading_points_from_the_hind_feet_to_the_front_feet():
+    from footdrake.gait.crawl import CrawlConfig, standing_feet_xy
+
+    for yaw in (0.0, 0.6, -2.5, 3.1):
+        xy = standing_feet_xy(np.array([1.0, -2.0]), yaw, CrawlConfig())
+        feet = np.c_[xy, np.full(4, 0.03)]
+        assert angle_difference(stance_heading(feet), yaw) == pytest.approx(0.0, abs=1e-12), \
+            f"a standing stance at yaw {yaw} should point along it"
+    assert angle_difference(3.0, -3.0) == pytest.approx(6.0 - 2 * np.pi, abs=1e-12), \
+        "angle_difference must wrap across +-pi"
+    assert angle_difference(-0.25, 0.25) == pytest.approx(-0.5, abs=1e-12)
+
+
+def test_recovery_turns_the_body_to_the_stances_own_heading_when_asked():
+    # A stance proposed got stuck in on train_blocks_0 (seed 20; examples/stuck_stances.py):
+    # RF is about to swing, and its feet point 0.55 rad from the planned heading, beyond
+    # the 0.16 rad turn retries.  At the stance's own heading the hip rolls are back in
+    # reach (recovery_stance_heading, on by default); without that retry the robot stays
+    # stuck.
+    from footdrake.sim.config import SimConfig
+    from footdrake.terrain.builtin import resolve_terrain
+
+    sim = SimConfig()
+    assert sim.recovery_stance_heading, "recovery_stance_heading is meant to be on by default"
+    terrain = resolve_terrain("train_blocks_0")
+    hm = sim.perception.perceive(terrain, 20)
+    feet = np.array([
+        [1.0338966376893874, 0.27865875562057435, -0.0008195999856212537],
+        [1.056582282495195, 0.07695829068484833, 0.0034323161855965238],
+        [0.8404544119516301, 0.16586077010645656, 0.003533111502822152],
+        [0.9014440248053102, 0.03642788233589772, 0.02884893373194329]])
+    yaw, leg = -0.13307550075348087, 1
+    off = PlanningProblem.for_walk(replace(sim, recovery_stance_heading=False), hm,
+                                   terrain.goal)
+    assert off.recovery_turn == 0.16 and not off.recovery_stance_heading
+    _, stuck = candidates_with_recovery(feet, yaw, leg, off)
+    assert not stuck.reachable.any(), \
+        "the recorded stance was meant to be stuck with the turns alone"
+    on = PlanningProblem.for_walk(sim, hm, terrain.goal)
+    assert on.recovery_stance_heading, "a walk's problem must carry the default retry"
+    state, c = candidates_with_recovery(feet, yaw, leg, on)
+    assert c.reachable.sum() >= 10, f"the stance's heading reaches {c.reachable.sum()} footholds"
+    assert stance_headings(yaw, feet, on) == [state.rpy_WB[2]], \
+        "the freeing heading must be the stance-heading retry's"
+    assert state.rpy_WB[2] == pytest.approx(stance_heading(feet), abs=1e-12), \
+        "this stance points within the cap of the goal: the retry is its own heading"
+    assert angle_difference(state.rpy_WB[2], yaw) > 0.16, "the retry must lie beyond the turns"
+    # A stance that points within the turns' reach is not retried at its own heading
+    # again: the turns already covered it, and the result is theirs.
+    near = feet.copy()
+    near[:, :2] = (feet[:, :2] - feet[:, :2].mean(0)) @ _rotation(-0.45).T + feet[:, :2].mean(0)
+    assert abs(angle_difference(stance_heading(near), yaw)) <= 0.16
+    a = candidates_with_recovery(near, yaw, leg, off)[1]
+    b = candidates_with_recovery(near, yaw, leg, on)[1]
+    np.testing.assert_array_equal(a.p_WF, b.p_WF,
+                                  err_msg="a stance within the turns' reach changed its retry")
+
+
+def test_the_stance_heading_retry_stays_near_the_goals_direction():
+    from footdrake.gait.crawl import CrawlConfig, standing_feet_xy
+
+    problem = replace(_stuck_stance()[1], recovery_turn=0.16)  # the goal is at +x
+
+    def stance(yaw):
+        return np.c_[standing_feet_xy(np.zeros(2), yaw, CrawlConfig()), np.zeros(4)]
+
+    for stance_yaw in (0.45, -0.45):
+        np.testing.assert_allclose(stance_headings(0.0, stance(stance_yaw), problem),
+                                   [stance_yaw], atol=1e-12,
+                                   err_msg="the retry must be the stance's own heading")
+    assert stance_headings(0.0, stance(0.1), problem) == [], "within the turns' reach"
+    # A stance pointing 1 rad away: the retry stops RECOVERY_STANCE_MAX_OFF_GOAL from the
+    # goal's direction, so that a robot does not chase its stance round in a spiral.
+    np.testing.assert_allclose(stance_headings(0.0, stance(1.0), problem),
+                               [RECOVERY_STANCE_MAX_OFF_GOAL], atol=1e-12)
+    south = replace(problem, goal_xy=np.array([0.0, -2.0]))
+    (h,) = stance_headings(0.0, stance(1.0), south)
+    assert abs(angle_difference(h, -np.pi / 2)) <= RECOVERY_STANCE_MAX_OFF_GOAL + 1e-12, \
+        f"the retry {h} turns the body more than the cap away from the goal"
+
+
+def _rotation(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s], [s, c]])
 
 
 def test_candidates_keep_their_reachability_tests_and_a_margin_can_be_relaxed():

@@ -139,7 +139,8 @@ def test_a_stuck_robot_is_re_placed_counted_as_a_fall_and_named(run_cli, tmp_pat
     stuck, total = (int(w) for w in notes[0].split()[2:6:3])  # "K of the F falls ..."
     assert total == falls and 1 <= stuck <= falls, \
         f"the note ({notes[0]}) does not match the record's {falls} falls"
-    assert "nor with the body 2 cm lower, nor turned by up to 0.16 rad)" in notes[0], \
+    assert ("nor with the body 2 cm lower, nor turned by up to 0.16 rad, nor at the stance's "
+            "own heading)") in notes[0], \
         f"the note does not say that the default retries were tried: {notes[0]}"
 
 
@@ -149,13 +150,18 @@ def test_the_stuck_note_names_the_retries_tried_or_how_to_turn_them_on():
 
     both = stuck_note(1, 2, SimConfig(recovery_body_drop=0.015, recovery_turn=0.08,
                                       recovery_other_legs=True))
-    assert ("nor with the body 1.5 cm lower, nor turned by up to 0.08 rad, nor for any other "
-            "leg") in both, both
+    assert ("nor with the body 1.5 cm lower, nor turned by up to 0.08 rad, nor at the "
+            "stance's own heading, nor for any other leg") in both, both
     assert "--config" not in both, f"with every retry on there is nothing to turn on: {both}"
-    off = stuck_note(1, 2, SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
-    assert "recovery_body_drop and recovery_turn in a --config file would try more" in off, \
+    off = stuck_note(1, 2, SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
+                                     recovery_stance_heading=False))
+    assert ("recovery_body_drop, recovery_turn and recovery_stance_heading in a --config file "
+            "would try more") in off, \
         f"with the retries off, the note should say how to turn them on: {off}"
     assert "lower" not in off and "turned" not in off and "other leg" not in off, off
+    assert "heading" not in off.split(";")[0], off
+    one = stuck_note(1, 2, SimConfig(recovery_turn=0.0))
+    assert "; recovery_turn in a --config file" in one, one
     default = stuck_note(1, 2, SimConfig())
     assert "other leg" not in default and "--config" not in default, \
         f"with the defaults, the note names the default retries only: {default}"

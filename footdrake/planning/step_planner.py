@@ -78,6 +78,9 @@ class PlanningProblem:
     """SimConfig.recovery_turn: the largest heading change tried to retry (0: none) [rad]."""
     recovery_other_legs: bool = False
     """SimConfig.recovery_other_legs: whether a stuck leg hands its step to another."""
+    recovery_stance_heading: bool = True
+    """SimConfig.recovery_stance_heading: whether a stuck robot retries at the heading its
+    stance points along (stance_headings)."""
 
     @staticmethod
     def for_walk(config, height_map: HeightMap, goal_xy) -> PlanningProblem:
@@ -88,7 +91,8 @@ class PlanningProblem:
                                recovery_spacing_scale=config.recovery_spacing_scale,
                                recovery_body_drop=config.recovery_body_drop,
                                recovery_turn=config.recovery_turn,
-                               recovery_other_legs=config.recovery_other_legs)
+                               recovery_other_legs=config.recovery_other_legs,
+                               recovery_stance_heading=config.recovery_stance_heading)
 
 
 def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
@@ -103,8 +107,7 @@ def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: flo
 def heading_toward(goal_xy, p_xy, yaw_now: float, max_change: float) -> float:
     """Yaw toward the goal, changed by at most ``max_change`` from ``yaw_now``."""
     d = np.asarray(goal_xy, float) - np.asarray(p_xy, float)[:2]
-    want = np.arctan2(d[1], d[0])
-    delta = (want - yaw_now + np.pi) % (2 * np.pi) - np.pi
+    delta = angle_difference(np.arctan2(d[1], d[0]), yaw_now)
     return float(yaw_now + np.clip(delta, -max_change, max_change))
 
 
@@ -128,7 +131,13 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     each time without stability margin at every body height tried: turning the body swings
     its hips around, and a foot past its hip roll's reach comes back into it (11 of 21
     stuck stances of proposed on the training terrains are freed by a turn of 0.08 rad,
-    17 by 0.16, README).  Then, with ``problem.recovery_spacing_scale`` > 1, the grid is
+    17 by 0.16, README).  Still without one, and with ``problem.recovery_stance_heading``,
+    the body is turned to the heading the stance itself points along (stance_heading),
+    when that lies beyond the turns just tried, at every body height tried: a stance
+    whose feet have come to point far from the planned heading puts a hip roll past its
+    limit at that heading (7 of the 10 stances proposed still got stuck in on the
+    training terrains pointed 0.4-0.65 rad away from it, and that heading freed them,
+    README).  Then, with ``problem.recovery_spacing_scale`` > 1, the grid is
     tried once more that much wider: a foot left behind can put the whole nominal grid out
     of reach while a wider one still offers footholds (5 of 23 such states on the training
     terrains, README).
@@ -145,6 +154,10 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     stuck = state, crawl, candidates  # at the lowest body tried
     headings = recovery_headings(yaw, feet, problem)
     crawls = zero_margin_crawls(problem) if headings else []
+    if problem.recovery_stance_heading:
+        more = stance_headings(yaw, feet, problem)
+        headings += more
+        crawls = crawls or (zero_margin_crawls(problem) if more else [])
     for turned in headings:
         for crawl in crawls:
             turned_state, turned_candidates = attempt(turned, crawl)
@@ -214,6 +227,36 @@ def recovery_headings(yaw: float, feet: np.ndarray, problem: PlanningProblem) ->
     toward = heading_toward(problem.goal_xy, feet[:, :2].mean(0), yaw, RECOVERY_TURN_STEP)
     sign = -1.0 if toward < yaw else 1.0
     return [yaw + s * k * RECOVERY_TURN_STEP for k in range(1, n + 1) for s in (sign, -sign)]
+
+
+RECOVERY_STANCE_MAX_OFF_GOAL = 0.7
+"""How far from the direction to the goal candidates_with_recovery's stance-heading retry
+may turn the body [rad]: chasing a stance that points ever farther away walks the robot
+round in a spiral."""
+
+
+def stance_headings(yaw: float, feet: np.ndarray, problem: PlanningProblem) -> list[float]:
+    """The heading of candidates_with_recovery's stance-heading retry, as a list: the
+    heading the stance points along (stance_heading), brought to within
+    RECOVERY_STANCE_MAX_OFF_GOAL of the direction to the goal (seen from the feet's
+    centroid); none when that lies within the turn retries' ``problem.recovery_turn`` of
+    ``yaw``."""
+    goal = heading_toward(problem.goal_xy, feet[:, :2].mean(0), yaw, np.pi)
+    off = angle_difference(stance_heading(feet), goal)
+    own = goal + min(max(off, -RECOVERY_STANCE_MAX_OFF_GOAL), RECOVERY_STANCE_MAX_OFF_GOAL)
+    return [own] if abs(angle_difference(own, yaw)) > problem.recovery_turn + 1e-9 else []
+
+
+def stance_heading(feet: np.ndarray) -> float:
+    """The heading a stance points along [rad]: from the midpoint of its hind feet (LH, RH)
+    to that of its front feet (LF, RF), feet (4, 3)."""
+    d = (feet[0, :2] + feet[1, :2]) - (feet[2, :2] + feet[3, :2])
+    return float(np.arctan2(d[1], d[0]))
+
+
+def angle_difference(a: float, b: float) -> float:
+    """a - b wrapped to [-pi, pi) [rad]."""
+    return float((a - b + np.pi) % (2 * np.pi) - np.pi)
 
 
 def body_drop_crawls(problem: PlanningProblem) -> list[CrawlConfig]:

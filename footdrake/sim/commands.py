@@ -43,11 +43,14 @@ def stuck_note(stuck: int, falls: int, sim: SimConfig) -> str:
     drop, turn = sim.recovery_body_drop, sim.recovery_turn
     tried = ((f", nor with the body {100 * drop:g} cm lower" if drop > 0 else "")
              + (f", nor turned by up to {turn:g} rad" if turn > 0 else "")
+             + (", nor at the stance's own heading" if sim.recovery_stance_heading else "")
              + (", nor for any other leg" if sim.recovery_other_legs else ""))
     # The hint names the retries that are on by default and were turned off.
-    off = [name for name, value in (("recovery_body_drop", drop), ("recovery_turn", turn))
-           if value == 0]
-    hint = f"; {' and '.join(off)} in a --config file would try more first" if off else ""
+    off = [name for name, value in (("recovery_body_drop", drop), ("recovery_turn", turn),
+                                    ("recovery_stance_heading", sim.recovery_stance_heading))
+           if not value]
+    names = " and ".join([", ".join(off[:-1]), off[-1]] if len(off) > 2 else off)
+    hint = f"; {names} in a --config file would try more first" if off else ""
     return (f"{stuck} of the {falls} falls were a stuck robot (no reachable foothold, even "
             f"without stability margin{tried}{hint}) re-placed where it stood (README, "
             f"Candidates)")

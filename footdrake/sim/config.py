@@ -102,11 +102,23 @@ class SimConfig:
     of proposed, lee2006 and ranking by only 0.1 to 0.3 per run and moved no success rate
     beyond the noise (README, "Another leg before giving up")."""
 
+    recovery_stance_heading: bool = True
+    """When no candidate is reachable even after the turns above, the planner turns the body
+    to the heading the stance itself points along (from its hind feet to its front feet),
+    brought to within 0.7 rad of the direction to the goal, where that lies beyond
+    ``recovery_turn`` of the planned heading, at every body height tried, before the robot
+    counts as stuck (planning/step_planner.stance_headings); False does not (the experiment
+    as reported before 2026-12-17's third run).  The default, on, raised the success of
+    proposed, lee2006 and ranking by 5 to 8 points on the training terrains and cut their
+    falls (README, "The stance's own heading before giving up")."""
+
     MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0,
-                              "recovery_turn": 0.0, "recovery_other_legs": False}
+                              "recovery_turn": 0.0, "recovery_other_legs": False,
+                              "recovery_stance_heading": False}
     """What a run record that lacks one of these settings was made with: the behaviour
-    before the setting existed, which is not (recovery_body_drop, recovery_turn) or need
-    not stay (recovery_spacing_scale, recovery_other_legs) its default
+    before the setting existed, which is not (recovery_body_drop, recovery_turn,
+    recovery_stance_heading) or need not stay (recovery_spacing_scale, recovery_other_legs)
+    its default
     (experiment/evaluate.py reads it)."""
 
     def __post_init__(self):
