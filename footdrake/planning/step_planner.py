@@ -132,15 +132,15 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     its hips around, and a foot past its hip roll's reach comes back into it (11 of 21
     stuck stances of proposed on the training terrains are freed by a turn of 0.08 rad,
     17 by 0.16, README).  Still without one, and with ``problem.recovery_stance_heading``,
-    the body is turned to the heading the stance itself points along (stance_heading),
-    when that lies beyond the turns just tried, at every body height tried: a stance
-    whose feet have come to point far from the planned heading puts a hip roll past its
-    limit at that heading (7 of the 10 stances proposed still got stuck in on the
-    training terrains pointed 0.4-0.65 rad away from it, and that heading freed them,
-    README).  Then, with ``problem.recovery_spacing_scale`` > 1, the grid is
-    tried once more that much wider: a foot left behind can put the whole nominal grid out
-    of reach while a wider one still offers footholds (5 of 23 such states on the training
-    terrains, README).
+    the body is turned to the heading the stance itself points along, brought to within
+    RECOVERY_STANCE_MAX_OFF_GOAL of the goal's direction (stance_headings), when that lies
+    beyond the turns just tried, at every body height tried: a stance whose feet have come
+    to point far from the planned heading puts a hip roll past its limit at that heading
+    (the 10 stances proposed still got stuck in on the training terrains pointed 0.13 to
+    0.64 rad away from it, and its own heading frees 7 of them, README).  Then, with
+    ``problem.recovery_spacing_scale`` > 1, the grid is tried once more that much wider:
+    a foot left behind can put the whole nominal grid out of reach while a wider one still
+    offers footholds (5 of 23 such states on the training terrains, README).
     """
 
     def attempt(heading, crawl):
