@@ -36,9 +36,9 @@ same decision); a step of physics; 50 ms asleep; 2, 10 and 50 ms of a plain-Pyth
 loop, which touches almost no code or data (if the decision still slows down, and more
 the longer the loop, the machine, not the gap's work, cools its caches); and, with two or
 more CPUs, a step of physics on this CPU and the decision on a thread pinned to another,
-idle one.  The gaps take turns decision
-by decision, three rounds over the decisions, so that a machine's slow moments fall on all
-of them alike; it prints each gap's median and its ratio to back to back.
+idle one.  The gaps take turns decision by decision, three rounds over the decisions, so
+that a machine's slow moments fall on all of them alike; it prints each gap's median and
+its ratio to back to back.
 """
 
 import argparse

@@ -76,16 +76,17 @@ def main():
     p.add_argument("--seed", type=int, default=7)
     args = p.parse_args()
     out = Path(args.out)
+    docs = made_up_terrains(args.seed)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        for name, doc in made_up_terrains(args.seed).items():
+        for name, doc in docs.items():
             path = out / f"{name}.json"
             atomic_write_json(path, doc)
             load_terrain(path)  # each file must read back as a terrain
     except (OSError, InputError) as e:  # one line and status 2, as footdrake's commands do
         print(f"footdrake: error: {args.out}: {e}", file=sys.stderr)
         raise SystemExit(2) from None
-    print(f"wrote {len(made_up_terrains(args.seed))} terrain files to {out}")
+    print(f"wrote {len(docs)} terrain files to {out}")
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ would free (some candidate reachable):
   retries, ``recovery_turn``, go up to 0.16 by default);
 - the body turned to the heading the stance itself points along, from its hind feet to
   its front feet, at any of the body heights the planner tried (the retry of
-  ``recovery_stance_heading``, off by default);
+  ``recovery_stance_heading``, on by default, so with the defaults it frees none);
 - another leg, with all of the planner's retries, reaching a foothold (the retry of
   ``recovery_other_legs``, off by default).
 

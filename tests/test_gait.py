@@ -10,6 +10,7 @@ from footdrake.gait.crawl import (
     CrawlConfig,
     body_pose_for_step,
     next_swing_leg,
+    rotation_z,
     stance_triangle,
     standing_feet_xy,
     support_margin,
@@ -297,8 +298,6 @@ def test_recovery_turns_the_body_to_free_a_stance_past_the_hip_rolls_reach():
 
 
 def test_stance_heading_points_from_the_hind_feet_to_the_front_feet():
-    from footdrake.gait.crawl import CrawlConfig, standing_feet_xy
-
     for yaw in (0.0, 0.6, -2.5, 3.1):
         xy = standing_feet_xy(np.array([1.0, -2.0]), yaw, CrawlConfig())
         feet = np.c_[xy, np.full(4, 0.03)]
@@ -346,7 +345,7 @@ def test_recovery_turns_the_body_to_the_stances_own_heading_when_asked():
     # A stance that points within the turns' reach is not retried at its own heading
     # again: the turns already covered it, and the result is theirs.
     near = feet.copy()
-    near[:, :2] = (feet[:, :2] - feet[:, :2].mean(0)) @ _rotation(-0.45).T + feet[:, :2].mean(0)
+    near[:, :2] = (feet[:, :2] - feet[:, :2].mean(0)) @ rotation_z(-0.45).T + feet[:, :2].mean(0)
     assert abs(angle_difference(stance_heading(near), yaw)) <= 0.16
     a = candidates_with_recovery(near, yaw, leg, off)[1]
     b = candidates_with_recovery(near, yaw, leg, on)[1]
@@ -355,8 +354,6 @@ def test_recovery_turns_the_body_to_the_stances_own_heading_when_asked():
 
 
 def test_the_stance_heading_retry_stays_near_the_goals_direction():
-    from footdrake.gait.crawl import CrawlConfig, standing_feet_xy
-
     problem = replace(_stuck_stance()[1], recovery_turn=0.16)  # the goal is at +x
 
     def stance(yaw):
@@ -375,11 +372,6 @@ def test_the_stance_heading_retry_stays_near_the_goals_direction():
     (h,) = stance_headings(0.0, stance(1.0), south)
     assert abs(angle_difference(h, -np.pi / 2)) <= RECOVERY_STANCE_MAX_OFF_GOAL + 1e-12, \
         f"the retry {h} turns the body more than the cap away from the goal"
-
-
-def _rotation(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s], [s, c]])
 
 
 def test_candidates_keep_their_reachability_tests_and_a_margin_can_be_relaxed():

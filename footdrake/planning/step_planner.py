@@ -153,11 +153,9 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
             return state, candidates
     stuck = state, crawl, candidates  # at the lowest body tried
     headings = recovery_headings(yaw, feet, problem)
-    crawls = zero_margin_crawls(problem) if headings else []
     if problem.recovery_stance_heading:
-        more = stance_headings(yaw, feet, problem)
-        headings += more
-        crawls = crawls or (zero_margin_crawls(problem) if more else [])
+        headings += stance_headings(yaw, feet, problem)
+    crawls = zero_margin_crawls(problem) if headings else []
     for turned in headings:
         for crawl in crawls:
             turned_state, turned_candidates = attempt(turned, crawl)
