@@ -39,6 +39,7 @@ start:                      # how a run's seed perturbs the start pose
   yaw_jitter_deg: 3.0
 ik_period: 0.04             # IK knot spacing
 ik_solver: nlopt            # nlopt | snopt
+ik_fallback: nearest        # where IK fails: nearest (each leg as near its target as it goes) | hold
 settle_time: 0.32           # standing before the first step and after a re-placement
 check_period: 0.1           # how often the run loop checks for the goal and falls
 recovery_spacing_scale: 1.0 # >1: a wider grid before a robot with no reachable foothold is stuck

@@ -23,14 +23,14 @@ def run_cli():
 
 
 @pytest.fixture
-def straddle_terrain(tmp_path):
-    """A terrain file whose start puts three feet on an 8 cm block and the right hind one
-    below it: within 4 s the nominal crawl gets stuck in a stance with no foothold
-    reachable even without stability margin, with the body lowered or turned, and the
-    robot is re-placed where it stands."""
-    path = tmp_path / "straddle.json"
+def cliff_terrain(tmp_path):
+    """A terrain file whose start stands the robot on a 15 cm platform that ends 27 cm
+    ahead of it, with the goal beyond: within 4 s the nominal crawl reaches the edge,
+    where no foothold is reachable, not even without stability margin, with the body
+    lowered or turned (a 15 cm drop is beyond the 13 cm leg), and the robot is re-placed
+    where it stands."""
+    path = tmp_path / "cliff.json"
     path.write_text(json.dumps({
-        "format": "footdrake-terrain/1", "name": "straddle", "start": [0, 0], "goal": [1, 0],
-        "boxes": [{"center": [0.15, 0.25, 0.04], "size": [0.9, 0.5, 0.08]},
-                  {"center": [0.3, -0.25, 0.04], "size": [0.6, 0.5, 0.08]}]}))
+        "format": "footdrake-terrain/1", "name": "cliff", "start": [0, 0], "goal": [1, 0],
+        "boxes": [{"center": [-0.315, 0, 0.075], "size": [1.17, 1.0, 0.15]}]}))
     return path

@@ -126,6 +126,7 @@ def test_config_from_yaml_reads_what_yaml_load_typed_reads(tmp_path):
     ("candidates: {grid_x: true}", "candidates.grid_x", "expected an integer"),
     ("ik_solver: 3", "ik_solver", "expected a string"),
     ("ik_solver: ipopt", "ik_solver", "must be one of"),
+    ("ik_fallback: freeze", "ik_fallback", "must be one of"),
     ("plant: {discrete_contact_approximation: tamsi}", "plant.discrete_contact_approximation",
      "must be one of"),
     ("plant: {contact_model: hydroelastic}", "plant.contact_model", "must be one of"),

@@ -87,21 +87,21 @@ def test_stuck_stances_example_refuses_a_bad_config_in_one_line(tmp_path):
     assert "recovery_turn" in p.stderr and "Traceback" not in p.stderr, p.stderr
 
 
-def test_stuck_falls_example_splits_the_falls(tmp_path, straddle_terrain):
-    # On the straddle start every fall is a stuck re-placement; flat ground has none.
-    terrain = straddle_terrain
+def test_stuck_falls_example_splits_the_falls(tmp_path, cliff_terrain):
+    # At the cliff's edge every fall is a stuck re-placement; flat ground has none.
+    terrain = cliff_terrain
     p = _run("stuck_falls.py", "--terrains", terrain, "flat", "--policies", "nominal",
              "--runs", 1, "--max-sim-time", 4, "--jobs", 1, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     rows = {line.split()[0]: line.split()[1:] for line in p.stdout.splitlines()[2:4]}
     falls, stuck, tips = (int(w.strip("/")) for w in rows[str(terrain)][:5:2])
-    assert falls >= 1 and stuck == falls and tips == 0, f"straddle start: {p.stdout}"
+    assert falls >= 1 and stuck == falls and tips == 0, f"cliff: {p.stdout}"
     assert [int(w.strip("/")) for w in rows["flat"][:5:2]] == [0, 0, 0], p.stdout
 
 
-def test_stuck_stances_example_diagnoses_the_stances(tmp_path, straddle_terrain):
-    # On the straddle start the robot gets stuck within 4 s.
-    p = _run("stuck_stances.py", "--terrains", straddle_terrain, "--policy", "nominal",
+def test_stuck_stances_example_diagnoses_the_stances(tmp_path, cliff_terrain):
+    # At the cliff's edge the robot gets stuck within 4 s.
+    p = _run("stuck_stances.py", "--terrains", cliff_terrain, "--policy", "nominal",
              "--seed", 0, "--max-sim-time", 4, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     lines = p.stdout.splitlines()

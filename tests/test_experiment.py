@@ -324,8 +324,9 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
                                          r"this evaluation has 0\.12"):
         _eval(out)
     # Records written before the SimConfig was recorded were made with the defaults of
-    # their day: without the lower body of recovery_body_drop, the turns of recovery_turn
-    # and the stance's heading of recovery_stance_heading, whose defaults came later.
+    # their day: without the lower body of recovery_body_drop, the turns of recovery_turn,
+    # the stance's heading of recovery_stance_heading and ik_fallback's nearest pose,
+    # whose defaults came later.
     out2 = tmp_path / "out2"
     _eval(out2)
 
@@ -338,7 +339,7 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     rewrite_records(lambda c: c.pop("sim"))
     fake_sim.clear()
     _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
-                              recovery_stance_heading=False))
+                              recovery_stance_heading=False, ik_fallback="hold"))
     assert fake_sim == [], "an old record without 'sim' counts as made with the defaults"
     for other in (sim, SimConfig()):
         with pytest.raises(InputError, match="config.sim"):
@@ -379,6 +380,14 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
                               recovery_stance_heading=False))
     assert fake_sim == [], "a record from before the stance heading resumes with it off"
+    rewrite_records(lambda c: c["sim"].pop("ik_fallback"))
+    with pytest.raises(InputError, match=r"ik_fallback = 'hold' but this evaluation has "
+                                         r"'nearest'"):
+        _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
+                                  recovery_stance_heading=False))
+    _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
+                              recovery_stance_heading=False, ik_fallback="hold"))
+    assert fake_sim == [], "a record from before the IK's fallback resumes with 'hold'"
 
 
 def test_evaluate_html_dir_one_recording_per_run(tmp_path, fake_sim):

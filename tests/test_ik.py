@@ -5,12 +5,16 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from footdrake.control.ik_system import FootIKSolver
-from footdrake.robot.kinematics import rpy_to_matrix
+from footdrake.control.ik_system import FootIK, FootIKSolver
+from footdrake.robot.kinematics import feet_in_body, nearest_leg_angles, rpy_to_matrix
 from footdrake.robot.model import (
     FOOT_FRAMES,
     FOOT_RADIUS,
+    JOINT_LIMITS,
     JOINT_NAMES,
+    SHANK_LENGTH,
+    THIGH_LENGTH,
+    leg_forward_kinematics,
     legs_inverse_kinematics,
     p_BH,
     urdf_path,
@@ -84,3 +88,77 @@ def test_nlopt_and_snopt_agree_and_both_reject_an_unreachable_foot(solver):
     assert not snopt.solve(p_WB, np.zeros(3), far)[1], "SNOPT claims an unreachable foot"
     with pytest.raises(ValueError, match="IK solver"):
         FootIKSolver(solver="ipopt-typo")
+
+
+def _standing_feet(p_WB):
+    """Feet under the hips, on the ground below a body at p_WB (no rotation)."""
+    return np.c_[p_BH[:, :2] + p_WB[:2], np.zeros(4)]
+
+
+def test_nearest_leg_angles_are_exact_in_reach_and_best_effort_beyond_it():
+    p_WB = np.array([0.0, 0.0, 0.105])
+    p_WF = _standing_feet(p_WB)
+    p_WF[0] += [0.02, 0.01, 0.0]
+    p_BF = feet_in_body(p_WF, p_WB, np.zeros(3))
+    q_cf, ok = legs_inverse_kinematics(p_BF)
+    assert ok.all(), "the test stance should be reachable"
+    assert np.array_equal(nearest_leg_angles(p_BF), q_cf), \
+        "in reach, the fallback must be the closed-form solution itself"
+    # LF's target 25 cm below its hip, straight down: beyond the 13 cm leg.  The leg
+    # stretches toward it; the other three keep their exact solutions.
+    far = p_BF.copy()
+    far[0] = p_BH[0] + [0.0, 0.0, -0.25]
+    q = nearest_leg_angles(far)
+    assert np.array_equal(q[1:], q_cf[1:]), "the legs in reach must not move"
+    foot = leg_forward_kinematics(q[0])
+    assert np.linalg.norm(foot) == pytest.approx(THIGH_LENGTH + SHANK_LENGTH, abs=1e-9), \
+        "a leg reaching for a target beyond its length should be fully stretched"
+    assert np.linalg.norm(foot - [0.0, 0.0, -0.25]) == pytest.approx(0.25 - 0.13, abs=1e-9), \
+        "the stretched leg should point straight at the target"
+    # A target far out sideways asks for more hip roll than Table 1 allows: clamped.
+    side = p_BF.copy()
+    side[0] = p_BH[0] + [0.0, 0.09, -0.06]
+    q = nearest_leg_angles(side)
+    assert not legs_inverse_kinematics(side)[1][0], "this target should be past a limit"
+    assert (q >= JOINT_LIMITS[..., 0]).all() and (q <= JOINT_LIMITS[..., 1]).all(), \
+        "the fallback's angles must stay inside Table 1's limits"
+    assert q[0, 0] == JOINT_LIMITS[0, 0, 1], "LF's hip roll should sit at its limit"
+
+
+@pytest.mark.parametrize("fallback", FootIK.FALLBACKS)
+def test_foot_ik_where_ik_fails_moves_by_its_fallback(fallback):
+    # FootIK on a bare context with fixed inputs: the body standing, LF's target 30 cm
+    # out of reach, the command at the closed-form solution of the standing stance.
+    ik = FootIK(period=0.04, plant_time_step=0.002, fallback=fallback)
+    context = ik.CreateDefaultContext()
+    p_WB = np.array([0.0, 0.0, 0.105])
+    feet = _standing_feet(p_WB)
+    q_now = legs_inverse_kinematics(feet_in_body(feet, p_WB, np.zeros(3)))[0].reshape(12)
+    targets = feet.copy()
+    targets[0] = [0.4, 0.3, 0.0]
+    targets[3] += [0.02, 0.0, 0.0]  # RH moves 2 cm forward, well within reach
+    ik.body_pose_input.FixValue(context, np.r_[p_WB, 0.0, 0.0, 0.0])
+    ik.foot_positions_input.FixValue(context, targets.reshape(12))
+    ik.joint_positions_input.FixValue(context, q_now)
+    v = ik.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
+    assert ik.failures == 1, "an unreachable foot is an IK failure and must be counted"
+    q_at_knot = q_now + v * (0.04 - 0.002)
+    if fallback == "hold":
+        assert np.abs(v).max() == 0.0, "'hold' keeps every joint still where IK fails"
+        return
+    expected = nearest_leg_angles(feet_in_body(targets, p_WB, np.zeros(3))).reshape(12)
+    assert np.abs(q_at_knot - expected).max() < 1e-12, \
+        "'nearest' must carry the command to nearest_leg_angles by the next knot"
+    rh = leg_forward_kinematics(q_at_knot[9:].reshape(3)) + p_BH[3] + p_WB
+    assert np.abs(rh - FOOT_RADIUS * np.array([0, 0, 1]) - targets[3]).max() < 1e-9, \
+        "a leg in reach must still follow its target where another leg's IK fails"
+    lf_before = leg_forward_kinematics(q_now[:3]) + p_BH[0]
+    lf_after = leg_forward_kinematics(q_at_knot[:3]) + p_BH[0]
+    target_B = targets[0] + [0, 0, FOOT_RADIUS] - p_WB
+    assert np.linalg.norm(lf_after - target_B) < np.linalg.norm(lf_before - target_B) - 0.01, \
+        "the unreachable foot should move toward its target, not stay put"
+
+
+def test_foot_ik_rejects_an_unknown_fallback():
+    with pytest.raises(ValueError, match="IK fallback"):
+        FootIK(fallback="freeze")

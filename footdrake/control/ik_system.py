@@ -13,11 +13,10 @@ from pydrake.solvers import NloptSolver, SnoptSolver, SolverOptions
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.primitives import DiscreteTimeIntegrator, Multiplexer
 
-from footdrake.robot.kinematics import rpy_to_matrix
+from footdrake.robot.kinematics import feet_in_body, nearest_leg_angles
 from footdrake.robot.model import (
     BODY_NAME,
     FOOT_FRAMES,
-    FOOT_RADIUS,
     JOINT_NAMES,
     legs_inverse_kinematics,
     urdf_path,
@@ -83,8 +82,7 @@ class FootIKSolver:
               p_WF: np.ndarray) -> tuple[np.ndarray, bool]:
         """Joint angles (12, JOINT_NAMES order) putting the feet' contact points on
         ``p_WF`` (4, 3) with the body at (p_WB, rpy_WB); and whether IK succeeded."""
-        R_WB = rpy_to_matrix(rpy_WB)
-        p_BF = (np.asarray(p_WF, float) + [0.0, 0.0, FOOT_RADIUS] - p_WB) @ R_WB
+        p_BF = feet_in_body(p_WF, p_WB, rpy_WB)
         for c, target in zip(self._constraints, p_BF, strict=True):
             c.evaluator().set_bounds(target - self._tol, target + self._tol)
         q_guess, _ = legs_inverse_kinematics(p_BF)
@@ -122,15 +120,28 @@ class FootIK(LeafSystem):
 
     AddFootIK closes that loop with Drake's (C++) DiscreteTimeIntegrator at the plant step:
     the commanded joint positions then move linearly between knots (a first-order hold) and
-    Python runs once per knot, not once per plant step.  When IK fails the command holds
-    still and the failure is counted.
+    Python runs once per knot, not once per plant step.
+
+    When IK fails (a foot target out of its leg's reach or past a joint limit) the failure
+    is counted and, with ``fallback="nearest"`` (the default), every leg goes to
+    robot.kinematics.nearest_leg_angles of its target: the legs that reach theirs follow
+    them, and a foot that cannot reach its target gets as near as its leg goes.  With
+    ``"hold"`` (the walks reported before 2026-12-17's fourth run) the whole command holds
+    still instead: one swing foot's apex out of reach then froze all twelve joints,
+    the swing foot in mid-air short of its foothold, and on the training terrains it was
+    the main cause of missed footholds (README, "Out of reach: the nearest pose").
     """
 
+    FALLBACKS = ("nearest", "hold")
+
     def __init__(self, period: float = 0.02, plant_time_step: float = 0.002,
-                 tolerance: float = 1e-4, solver: str = "nlopt"):
+                 tolerance: float = 1e-4, solver: str = "nlopt", fallback: str = "nearest"):
         super().__init__()
+        if fallback not in self.FALLBACKS:
+            raise ValueError(f"IK fallback must be one of {self.FALLBACKS}, got {fallback!r}")
         self._period = period
         self._h = plant_time_step
+        self._fallback = fallback
         self.solver = FootIKSolver(tolerance, solver=solver)
         self.failures = 0
         self.body_pose_input = self.DeclareVectorInputPort("body_pose_desired", 6)
@@ -149,7 +160,10 @@ class FootIK(LeafSystem):
         q_next, ok = self.solver.solve(pose[:3], pose[3:], p_WF)
         if not ok:
             self.failures += 1
-            q_next = q_now + self._h * v_old  # where this step's integration leaves it
+            if self._fallback == "nearest":
+                q_next = nearest_leg_angles(feet_in_body(p_WF, pose[:3], pose[3:])).reshape(12)
+            else:
+                q_next = q_now + self._h * v_old  # where this step's integration leaves it
         # The integrator's update at this instant still uses v_old (all discrete updates
         # read the pre-update context), so v covers the remaining period - h.
         v = (q_next - q_now - self._h * v_old) / (self._period - self._h)
@@ -160,14 +174,17 @@ class FootIK(LeafSystem):
         context.get_mutable_discrete_state(self._state_index).SetFromVector(np.zeros(12))
 
 
-def AddFootIK(builder, period: float, plant_time_step: float, solver: str = "nlopt"):
-    """Adds FootIK and the C++ hold that turns its velocities into the PD's desired state.
+def AddFootIK(builder, period: float, plant_time_step: float, solver: str = "nlopt",
+              fallback: str = "nearest"):
+    """Adds FootIK (``fallback``: what it commands where IK fails) and the C++ hold that
+    turns its velocities into the PD's desired state.
 
     Returns (ik, integrator, desired_state_port): ``desired_state_port`` outputs
     [q_d; v_d] in JOINT_NAMES order for ``plant.get_desired_state_input_port(model)``.
     The held positions start at zero: set them with set_joint_command before simulating.
     """
-    ik = builder.AddNamedSystem("foot_ik", FootIK(period, plant_time_step, solver=solver))
+    ik = builder.AddNamedSystem("foot_ik", FootIK(period, plant_time_step, solver=solver,
+                                                  fallback=fallback))
     integrator = builder.AddNamedSystem("joint_command_hold",
                                         DiscreteTimeIntegrator(12, plant_time_step))
     mux = builder.AddNamedSystem("desired_state_mux", Multiplexer([12, 12]))

@@ -9,10 +9,12 @@ import numpy as np
 from footdrake.robot.model import (
     ALL_LEGS,
     FOOT_RADIUS,
+    JOINT_LIMITS,
     KNEE_SIGN,
     SHANK_LENGTH,
     THIGH_LENGTH,
     leg_ik_angles,
+    legs_inverse_kinematics,
     limit_bounds,
     p_BH,
     within_limits,
@@ -63,6 +65,16 @@ def points_in_body(p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray) -> np.n
 def feet_in_body(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.ndarray:
     """points_in_body for a body pose given by roll, pitch, yaw (..., 3)."""
     return points_in_body(p_WF, p_WB, rpy_to_matrix(rpy_WB))
+
+
+def nearest_leg_angles(p_BF: np.ndarray) -> np.ndarray:
+    """Joint angles (..., 4, 3) that bring feet p_BF (..., 4, 3) (foot centres in the body
+    frame) as near their targets as each leg goes, when some are out of its reach: the
+    closed-form IK (robot.model.legs_inverse_kinematics; beyond full extension it points
+    the stretched leg at the target) with every angle clamped to Table 1's limits.  Exact
+    where a target is reachable; elsewhere a best effort, not the nearest reachable point."""
+    q, _ = legs_inverse_kinematics(p_BF)
+    return np.clip(q, JOINT_LIMITS[..., 0], JOINT_LIMITS[..., 1])
 
 
 def reach_ok(angles, d2: np.ndarray, ok: np.ndarray, bounds, reach_margin: float) -> np.ndarray:

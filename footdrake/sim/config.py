@@ -67,6 +67,13 @@ class SimConfig:
     ik_solver: str = "nlopt"
     """The Drake solver behind FootIK's InverseKinematics: "nlopt" or "snopt" (same
     solutions, NLopt about 3x cheaper per solve; see control/ik_system.FootIKSolver)."""
+    ik_fallback: str = "nearest"
+    """What FootIK commands where IK fails (a foot out of reach or past a joint limit):
+    "nearest", every leg as near its target as it goes (robot.kinematics.
+    nearest_leg_angles), or "hold", the whole command held still (the experiment as
+    reported before 2026-12-17's fourth run).  The default raised the success of proposed,
+    lee2006 and ranking on the training terrains by 28 to 43 points and cut their missed
+    footholds from 11-16 per run to 1-2 (README, "Out of reach: the nearest pose")."""
     settle_time: float = 0.32
     """Standing time before the first step and after a re-placement [s]."""
     check_period: float = 0.1
@@ -114,7 +121,7 @@ class SimConfig:
 
     MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0,
                               "recovery_turn": 0.0, "recovery_other_legs": False,
-                              "recovery_stance_heading": False}
+                              "recovery_stance_heading": False, "ik_fallback": "hold"}
     """What a run record that lacks one of these settings was made with: the behaviour
     before the setting existed, which is not (recovery_body_drop, recovery_turn,
     recovery_stance_heading) or need not stay (recovery_spacing_scale, recovery_other_legs)
@@ -125,6 +132,7 @@ class SimConfig:
                             "check_period": (0, 10, "open"),
                             "recovery_spacing_scale": (1, 10),
                             "recovery_body_drop": (0, 0.05), "recovery_turn": (0, 0.5)})
-        from footdrake.control.ik_system import FootIKSolver  # pydrake: imported late
+        from footdrake.control.ik_system import FootIK, FootIKSolver  # pydrake: imported late
 
         check_choice(self, "ik_solver", FootIKSolver.SOLVERS)
+        check_choice(self, "ik_fallback", FootIK.FALLBACKS)

@@ -186,7 +186,7 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
                         period=config.crawl.step_duration, offset=config.settle_time))
     gait = builder.AddNamedSystem("crawl_gait", CrawlGait(config.crawl, preview=config.ik_period))
     ik, hold, desired_state = AddFootIK(builder, config.ik_period, pc.time_step,
-                                        config.ik_solver)
+                                        config.ik_solver, config.ik_fallback)
     monitor = builder.AddNamedSystem(
         "contact_monitor", ContactMonitor(plant, scene_graph, model, terrain_ids, config.monitor))
     builder.Connect(plant.get_body_poses_output_port(), planner.body_poses_input)
