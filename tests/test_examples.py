@@ -130,3 +130,18 @@ def test_made_up_terrains_example_writes_the_same_readable_files(tmp_path):
     bad = _run("made_up_terrains.py", "--out", "plain", cwd=tmp_path)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "plain" in bad.stderr, \
         bad.stderr
+
+
+def test_missed_footholds_example_counts_every_step(tmp_path):
+    p = _run("missed_footholds.py", "--terrains", "flat", "--max-sim-time", 4, "--jobs", 1,
+             cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    first = p.stdout.splitlines()[0].split()
+    steps, missed = int(first[0]), int(first[first.index("walks,") + 1])
+    assert steps >= 4 and missed == 0, f"flat ground: every step should land: {p.stdout}"
+    assert f"on one level 0 of {steps}" in p.stdout, p.stdout
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ik_fallback: freeze\n")
+    p = _run("missed_footholds.py", "--config", bad, cwd=tmp_path)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert "ik_fallback" in p.stderr and "Traceback" not in p.stderr, p.stderr

@@ -18,7 +18,7 @@ from footdrake.gait.crawl import (
 )
 from footdrake.gait.plan import gait_targets
 from footdrake.gait.swing import swing_apex, swing_position
-from footdrake.planning.candidates import make_candidates
+from footdrake.planning.candidates import CandidateConfig, make_candidates
 from footdrake.planning.policy import NominalPolicy
 from footdrake.planning.step_planner import (
     RECOVERY_STANCE_MAX_OFF_GOAL,
@@ -28,6 +28,7 @@ from footdrake.planning.step_planner import (
     angle_difference,
     candidates_for_some_leg,
     candidates_with_recovery,
+    landing,
     next_step,
     recovery_headings,
     stance_heading,
@@ -92,8 +93,7 @@ def test_gait_targets_move_only_the_swing_foot():
     feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, cfg), np.zeros(4)]
     hm = HeightMap.from_terrain(Terrain("flat", (0, 0), (2, 0)))
     ps = PlannerState(standing_plan(feet, np.array([0, 0, 0.105]), np.zeros(3), 0.0, 0.3))
-    problem = PlanningProblem(hm, np.array([2.0, 0.0]), cfg, __import__(
-        "footdrake.planning.candidates", fromlist=["CandidateConfig"]).CandidateConfig())
+    problem = PlanningProblem(hm, np.array([2.0, 0.0]), cfg, CandidateConfig())
     ps = next_step(ps, feet, NominalPolicy(), problem)
     plan = ps.plan
     assert plan.swing_leg == CRAWL_ORDER[0] and plan.t_start == pytest.approx(0.3)
@@ -388,3 +388,27 @@ def test_candidates_keep_their_reachability_tests_and_a_margin_can_be_relaxed():
     assert (loose.reach_tests >= c.reach_tests).all(), \
         "a smaller margin to the joint limits made some test fail that passed"
     np.testing.assert_array_equal(loose.p_WF, c.p_WF)
+
+
+def test_a_landing_records_the_step_and_whether_it_missed():
+    feet = np.array([[0.12, 0.1, 0.0], [0.12, -0.1, 0.0], [-0.12, 0.1, 0.0], [-0.12, -0.1, 0.0]])
+    standing = standing_plan(feet, np.array([0.0, 0.0, 0.105]), np.zeros(3), 0.0, 0.3)
+    assert landing(standing, feet) is None, "a plan that stands still closes no step"
+    target = np.array([0.2, 0.1, 0.03])
+    step = replace(standing, swing_leg=0, p_WF_target=target,
+                   rpy_step=np.array([0.0, 0.0, 0.3]))
+    landed = feet.copy()
+    landed[0] = target + [-0.015, 0.0, 0.0]  # 1.5 cm short: within MISSED_TARGET_DISTANCE
+    closed = landing(step, landed)
+    assert (closed.leg, closed.yaw) == (0, 0.3)
+    np.testing.assert_array_equal(closed.p_WF_start, feet[0])
+    np.testing.assert_array_equal(closed.p_WF_landed, landed[0])
+    assert not closed.missed, "1.5 cm from the foothold is not a missed foothold (2 cm is)"
+    landed[0] = target + [-0.025, 0.0, 0.0]
+    assert landing(step, landed).missed, "2.5 cm short of the foothold is a missed foothold"
+    # next_step counts the missed foothold as a failed action, from the same test.
+    problem = PlanningProblem(HeightMap.from_terrain(Terrain("flat", (0, 0), (2, 0))),
+                              np.array([2.0, 0.0]), CrawlConfig(), CandidateConfig())
+    ps = next_step(PlannerState(step), landed, NominalPolicy(), problem)
+    assert (ps.footholds, ps.failed_actions) == (1, 1), \
+        f"a missed foothold must count once as a foothold and a failed action: {ps}"

@@ -39,6 +39,9 @@ def test_short_walk_on_flat_makes_progress_without_falling():
     assert r["distance_m"] > 0.2, f"5 s of crawl should cover > 20 cm, got {r['distance_m']}"
     assert r["footholds"] >= 8 and r["failed_actions"] == 0
     assert out.ik_failures == 0
+    assert len(out.landings) == r["footholds"], "every closed step must be logged once"
+    worst = max(np.linalg.norm(x.p_WF_landed - x.p_WF_target) for x in out.landings)
+    assert worst < 0.01, f"on flat ground every foot should land within 1 cm, worst {worst:.3f} m"
     assert r["sim_time_s"] == pytest.approx(5.0)
 
 

@@ -25,6 +25,33 @@ MISSED_TARGET_DISTANCE = 0.02
 
 
 @dataclass(frozen=True, eq=False)
+class Landing:
+    """One closed step: the swing leg, its lift-off point, its foothold and where its foot
+    stood when the step ended (all (3,) contact points), and the step's heading [rad]."""
+
+    leg: int
+    p_WF_start: np.ndarray
+    p_WF_target: np.ndarray
+    p_WF_landed: np.ndarray
+    yaw: float
+
+    @property
+    def missed(self) -> bool:
+        """Whether the foot landed farther than MISSED_TARGET_DISTANCE from its foothold."""
+        return bool(np.linalg.norm(self.p_WF_landed - self.p_WF_target) > MISSED_TARGET_DISTANCE)
+
+
+def landing(plan: StepPlan, measured_p_WF: np.ndarray) -> Landing | None:
+    """The Landing of ``plan``'s step, the feet now at ``measured_p_WF`` (4, 3); None for a
+    plan that stands still."""
+    if plan.swing_leg < 0:
+        return None
+    leg = plan.swing_leg
+    return Landing(leg, np.array(plan.p_WF[leg], float), np.array(plan.p_WF_target, float),
+                   np.array(measured_p_WF[leg], float), float(plan.rpy_step[2]))
+
+
+@dataclass(frozen=True, eq=False)
 class PlannerState:
     """The planner's abstract state: the current step and the running counts."""
 
@@ -277,11 +304,10 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     """
     plan = ps.plan
     footholds, failed = ps.footholds, ps.failed_actions
-    if plan.swing_leg >= 0:
+    closed = landing(plan, measured_p_WF)
+    if closed is not None:
         footholds += 1
-        leg = plan.swing_leg
-        missed = np.linalg.norm(measured_p_WF[leg] - plan.p_WF_target) > MISSED_TARGET_DISTANCE
-        if missed or ps.chosen_unreachable:
+        if closed.missed or ps.chosen_unreachable:
             failed += 1
     # Plan from where the feet really stand (all four are down now): planning from the
     # intended footholds instead lets small landing errors strain the stance legs and

@@ -105,6 +105,8 @@ class WalkOutcome:
     collisions_by_channel: dict
     stuck_replacements: int = 0
     """Falls that were a stuck robot (no reachable foothold), not a tip-over."""
+    landings: list = field(default_factory=list)
+    """Every closed step's planning.step_planner.Landing: where each swing foot landed."""
 
 
 def run_walk(config: WalkConfig) -> dict:
@@ -222,4 +224,4 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
     return WalkOutcome(record, list(walk.planner.latencies), list(walk.ik.solver.solve_times),
                        walk.ik.failures,
                        dict(zip(CHANNELS, ms.collisions_by_channel, strict=True)),
-                       stuck_replacements)
+                       stuck_replacements, list(walk.planner.landings))

@@ -1,0 +1,89 @@
+"""Where the swing feet really land: every step's foothold against its landing.
+
+    python examples/missed_footholds.py [--policy proposed] [--terrains ...] [--seeds 20]
+                                        [--jobs 2] [--max-sim-time S] [--config SIM.yaml]
+
+Walks each terrain (default: the 12 training terrains) once per seed with one policy and
+reads every closed step from the FootholdPlanner's log (``WalkOutcome.landings``: the
+swing leg's lift-off point, its foothold and where its foot stood when the next step
+was planned).  A step whose foot lands more than 2 cm from its foothold is a missed
+foothold, a failed action of the run's record (step_planner.MISSED_TARGET_DISTANCE).
+It prints how many steps missed, how far and which way (along the step's heading:
+negative is short of the foothold), how often steps up, down and on one level missed,
+and FootIK's failures per run.
+
+This is how the IK's fallback was found (README, "Out of reach: the nearest pose"):
+``--config`` on a file holding ``ik_fallback: hold`` gives the walks before it, where
+whole steps froze in mid-air.
+"""
+
+import argparse
+import sys
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from footdrake.errors import InputError
+from footdrake.io import config_option
+from footdrake.planning.step_planner import MISSED_TARGET_DISTANCE
+from footdrake.sim.config import SimConfig
+from footdrake.sim.walk import WalkConfig, simulate_walk
+from footdrake.terrain.builtin import training_terrain_names
+
+LEVEL = 0.01
+"""A step whose foothold is within this of its lift-off point's height is on one level [m]."""
+
+
+def landings_of(terrain: str, policy: str, seed: int, max_sim_time, sim: SimConfig):
+    """(rows (k, 5): miss distance, along and across the heading, rise of the step and
+    miss in height [m]; FootIK's failures) of one walk."""
+    out = simulate_walk(WalkConfig(terrain=terrain, policy=policy, seed=seed,
+                                   max_sim_time=max_sim_time, sim=sim))
+    rows = []
+    for landing in out.landings:
+        miss = landing.p_WF_landed - landing.p_WF_target
+        c, s = np.cos(landing.yaw), np.sin(landing.yaw)
+        rows.append((np.linalg.norm(miss), c * miss[0] + s * miss[1], -s * miss[0] + c * miss[1],
+                     landing.p_WF_target[2] - landing.p_WF_start[2], miss[2]))
+    return np.array(rows).reshape(-1, 5), out.ik_failures
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--policy", default="proposed")
+    p.add_argument("--terrains", nargs="+", default=list(training_terrain_names()))
+    p.add_argument("--seeds", type=int, nargs="+", default=[20])
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--max-sim-time", type=float, default=None)
+    p.add_argument("--config", help="a SimConfig YAML file (default: the defaults)")
+    args = p.parse_args()
+    try:
+        sim = config_option(SimConfig, args.config)
+    except InputError as e:  # one line and status 2, as footdrake's commands do
+        print(f"footdrake: error: {e}", file=sys.stderr)
+        raise SystemExit(2) from None
+    walks = [(t, s) for t in args.terrains for s in args.seeds]
+    results = Parallel(n_jobs=args.jobs)(
+        delayed(landings_of)(t, args.policy, s, args.max_sim_time, sim) for t, s in walks)
+    a = np.concatenate([rows for rows, _ in results])
+    missed = a[:, 0] > MISSED_TARGET_DISTANCE
+    print(f"{len(a)} steps of {args.policy} in {len(walks)} walks, {missed.sum()} of them "
+          f"missed their foothold by more than {100 * MISSED_TARGET_DISTANCE:.0f} cm "
+          f"({100 * missed.mean() if len(a) else 0:.0f} %)")
+    if missed.any():
+        m = a[missed] * 100
+        along = np.percentile(m[:, 1], [10, 50, 90])
+        print(f"  missed by {np.median(m[:, 0]):.1f} cm (median); along the heading "
+              f"{along[1]:+.1f} cm (10 % / 90 %: {along[0]:+.1f} / {along[2]:+.1f}), "
+              f"across {np.median(m[:, 2]):+.1f} cm, in height {np.median(m[:, 4]):+.1f} cm")
+    rise = a[:, 3]
+    kinds = {"up": rise > LEVEL, "down": rise < -LEVEL, "on one level": np.abs(rise) <= LEVEL}
+    print("  missed, by step: " + ", ".join(
+        f"{name} {missed[k].sum()} of {k.sum()}" for name, k in kinds.items()))
+    failures = [f for _, f in results]
+    print(f"  FootIK failures per walk: {np.median(failures):.0f} median, "
+          f"{min(failures)} to {max(failures)}")
+
+
+if __name__ == "__main__":
+    main()
