@@ -124,8 +124,8 @@ class SimConfig:
                               "recovery_stance_heading": False, "ik_fallback": "hold"}
     """What a run record that lacks one of these settings was made with: the behaviour
     before the setting existed, which is not (recovery_body_drop, recovery_turn,
-    recovery_stance_heading) or need not stay (recovery_spacing_scale, recovery_other_legs)
-    its default (experiment/evaluate.py reads it)."""
+    recovery_stance_heading, ik_fallback) or need not stay (recovery_spacing_scale,
+    recovery_other_legs) its default (experiment/evaluate.py reads it)."""
 
     def __post_init__(self):
         check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
