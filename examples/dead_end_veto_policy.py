@@ -3,14 +3,15 @@
     footdrake evaluate --policies examples/dead_end_veto_policy.py:Proposed proposed \\
         --terrains train_stairs_0 train_blocks_0 --runs 3 --jobs 2 --out veto
 
-Most of the experiment's falls are a robot left with no reachable foothold (README,
-"Most of our falls are a stuck robot"), which the one-step lookahead of eq. 4 does not
-see coming.  This policy ranks the candidates as the value policy does (R + gamma V-hat),
-then walks down that ranking and takes the first candidate after which the next leg of
-the crawl (or, with ``recovery_other_legs``, another leg) still has a reachable
-candidate, as the planner would look for one (its recovery loop: the stability margin
-relaxed down to zero, the body lowered and turned).  If none of
-the first ``depth`` candidates passes, it takes the value policy's own choice.
+Some of the experiment's falls are a robot left with no reachable foothold (README, "Few
+of our falls are a stuck robot now"; most of them were, before the IK's nearest pose),
+which the one-step lookahead of eq. 4 does not see coming. This policy ranks the
+candidates as the value policy does (R + gamma V-hat), then walks down that ranking and
+takes the first candidate after which the next leg of the crawl (or, with
+``recovery_other_legs``, another leg) still has a reachable candidate, as the planner
+would look for one (its recovery loop: the stability margin relaxed down to zero, the
+body lowered and turned).  If none of the first ``depth`` candidates passes, it takes
+the value policy's own choice.
 
 ``Proposed`` and ``Lee2006`` are the factories, for the two value functions; each gets the
 ``--model`` file (default: the bundled model) and the walk's SimConfig.
