@@ -24,6 +24,7 @@ import numpy as np
 from joblib import Parallel, delayed
 
 from footdrake.errors import InputError
+from footdrake.gait.crawl import rotation_z
 from footdrake.io import config_option
 from footdrake.planning.step_planner import MISSED_TARGET_DISTANCE
 from footdrake.sim.config import SimConfig
@@ -35,17 +36,18 @@ LEVEL = 0.01
 
 
 def landings_of(terrain: str, policy: str, seed: int, max_sim_time, sim: SimConfig):
-    """(rows (k, 5): miss distance, along and across the heading, rise of the step and
-    miss in height [m]; FootIK's failures) of one walk."""
+    """(rows (k, 6): miss distance, along and across the heading, rise of the step and
+    miss in height [m], 1 where the foothold was missed (Landing.missed); FootIK's
+    failures) of one walk."""
     out = simulate_walk(WalkConfig(terrain=terrain, policy=policy, seed=seed,
                                    max_sim_time=max_sim_time, sim=sim))
     rows = []
     for landing in out.landings:
         miss = landing.p_WF_landed - landing.p_WF_target
-        c, s = np.cos(landing.yaw), np.sin(landing.yaw)
-        rows.append((np.linalg.norm(miss), c * miss[0] + s * miss[1], -s * miss[0] + c * miss[1],
-                     landing.p_WF_target[2] - landing.p_WF_start[2], miss[2]))
-    return np.array(rows).reshape(-1, 5), out.ik_failures
+        along, across = miss[:2] @ rotation_z(landing.yaw)  # in the step's heading frame
+        rows.append((np.linalg.norm(miss), along, across,
+                     landing.p_WF_target[2] - landing.p_WF_start[2], miss[2], landing.missed))
+    return np.array(rows, float).reshape(-1, 6), out.ik_failures
 
 
 def main():
@@ -66,7 +68,7 @@ def main():
     results = Parallel(n_jobs=args.jobs)(
         delayed(landings_of)(t, args.policy, s, args.max_sim_time, sim) for t, s in walks)
     a = np.concatenate([rows for rows, _ in results])
-    missed = a[:, 0] > MISSED_TARGET_DISTANCE
+    missed = a[:, 5] > 0
     print(f"{len(a)} steps of {args.policy} in {len(walks)} walks, {missed.sum()} of them "
           f"missed their foothold by more than {100 * MISSED_TARGET_DISTANCE:.0f} cm "
           f"({100 * missed.mean() if len(a) else 0:.0f} %)")

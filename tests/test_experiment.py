@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import subprocess
 import sys
 import types
@@ -353,41 +354,29 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     with pytest.raises(InputError, match=r"recovery_spacing_scale = 1\.0 but this evaluation "
                                          r"has 2\.0"):
         _eval(out2, sim=SimConfig(recovery_spacing_scale=2.0))
-    # Except a setting whose default changed after it was added: a record from before
-    # recovery_body_drop existed was made without the lower body, not with today's 2 cm.
-    rewrite_records(lambda c: c["sim"].pop("recovery_body_drop"))
-    with pytest.raises(InputError, match=r"recovery_body_drop = 0\.0 but this evaluation "
-                                         r"has 0\.02"):
-        _eval(out2)
-    _eval(out2, sim=SimConfig(recovery_body_drop=0.0))
-    assert fake_sim == [], "a record from before the lower body resumes with it turned off"
-    rewrite_records(lambda c: c["sim"].pop("recovery_turn"))
-    with pytest.raises(InputError, match=r"recovery_turn = 0\.0 but this evaluation has 0\.16"):
-        _eval(out2, sim=SimConfig(recovery_body_drop=0.0))
-    _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
-    assert fake_sim == [], "a record from before the turns resumes with them turned off"
+    # A record from before recovery_other_legs existed was made without it: its default.
     rewrite_records(lambda c: c["sim"].pop("recovery_other_legs"))
     with pytest.raises(InputError, match=r"recovery_other_legs = False but this evaluation "
                                          r"has True"):
-        _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
-                                  recovery_other_legs=True))
-    _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
+        _eval(out2, sim=SimConfig(recovery_other_legs=True))
+    _eval(out2)
     assert fake_sim == [], "a record from before the other legs resumes with them off"
-    rewrite_records(lambda c: c["sim"].pop("recovery_stance_heading"))
-    with pytest.raises(InputError, match=r"recovery_stance_heading = False but this "
-                                         r"evaluation has True"):
-        _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0))
-    _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
-                              recovery_stance_heading=False))
-    assert fake_sim == [], "a record from before the stance heading resumes with it off"
-    rewrite_records(lambda c: c["sim"].pop("ik_fallback"))
-    with pytest.raises(InputError, match=r"ik_fallback = 'hold' but this evaluation has "
-                                         r"'nearest'"):
-        _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
-                                  recovery_stance_heading=False))
-    _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
-                              recovery_stance_heading=False, ik_fallback="hold"))
-    assert fake_sim == [], "a record from before the IK's fallback resumes with 'hold'"
+    # Except a setting whose default changed after it was added: a record from before
+    # recovery_body_drop existed was made without the lower body, not with today's 2 cm;
+    # and so on, each setting popped on top of the ones before.
+    legacy = {}
+    for name, was, now, what in (("recovery_body_drop", 0.0, 0.02, "the lower body off"),
+                                 ("recovery_turn", 0.0, 0.16, "the turns off"),
+                                 ("recovery_stance_heading", False, True,
+                                  "the stance heading off"),
+                                 ("ik_fallback", "hold", "nearest", "the IK's 'hold'")):
+        rewrite_records(lambda c, name=name: c["sim"].pop(name))
+        with pytest.raises(InputError, match=re.escape(
+                f"{name} = {was!r} but this evaluation has {now!r}")):
+            _eval(out2, sim=SimConfig(**legacy))
+        legacy[name] = was
+        _eval(out2, sim=SimConfig(**legacy))
+        assert fake_sim == [], f"a record from before {name} resumes with {what}"
 
 
 def test_evaluate_html_dir_one_recording_per_run(tmp_path, fake_sim):

@@ -7,7 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from footdrake.planning.policy import FootholdPolicy
-from footdrake.planning.step_planner import PlannerState, PlanningProblem, landing, next_step
+from footdrake.planning.step_planner import PlannerState, PlanningProblem, next_step
 from footdrake.robot.model import FOOT_RADIUS, LEGS, SHANK_LENGTH
 
 
@@ -45,8 +45,9 @@ class FootholdPlanner(LeafSystem):
             prepare(problem.height_map)
         self.latencies: list[float] = []
         self.landings: list = []
-        """Every closed step's Landing (step_planner.landing), in order: where each swing
-        foot landed against its foothold (examples/missed_footholds.py reads them)."""
+        """Every closed step's Landing (step_planner.landing, appended by next_step), in
+        order: where each swing foot landed against its foothold (examples/
+        missed_footholds.py reads them)."""
         self._shank_index = [int(plant.GetBodyByName(f"{leg}_shank", model).index())
                              for leg in LEGS]
         self.body_poses_input = self.DeclareAbstractInputPort(
@@ -73,11 +74,8 @@ class FootholdPlanner(LeafSystem):
         ps = context.get_abstract_state(self._state_index).get_value()
         if context.get_time() < ps.plan.t_end - 1e-9:
             return
-        feet = self.measured_feet(context)
-        closed = landing(ps.plan, feet)
-        if closed is not None:
-            self.landings.append(closed)
-        new = next_step(ps, feet, self._policy, self._problem, self.latencies)
+        new = next_step(ps, self.measured_feet(context), self._policy, self._problem,
+                        self.latencies, self.landings)
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
     def CalcStepPlan(self, context, output):

@@ -295,17 +295,21 @@ def body_drop_crawls(problem: PlanningProblem) -> list[CrawlConfig]:
 
 
 def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolicy,
-              problem: PlanningProblem, latencies: list | None = None) -> PlannerState:
+              problem: PlanningProblem, latencies: list | None = None,
+              landings: list | None = None) -> PlannerState:
     """Closes the current step and plans the next one (the FootholdPlanner's update).
 
     Args:
       measured_p_WF: (4, 3) where the feet' contact points are now (from the plant).
       latencies: if given, the decision's wall time [s] is appended.
+      landings: if given, the closed step's Landing is appended (none for a standing plan).
     """
     plan = ps.plan
     footholds, failed = ps.footholds, ps.failed_actions
     closed = landing(plan, measured_p_WF)
     if closed is not None:
+        if landings is not None:
+            landings.append(closed)
         footholds += 1
         if closed.missed or ps.chosen_unreachable:
             failed += 1
