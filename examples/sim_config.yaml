@@ -40,6 +40,7 @@ start:                      # how a run's seed perturbs the start pose
 ik_period: 0.04             # IK knot spacing
 ik_solver: nlopt            # nlopt | snopt
 ik_fallback: nearest        # where IK fails: nearest (each leg as near its target as it goes) | hold
+body_start: measured        # each step starts from: measured (the body pose the plant reports) | planned (the previous plan's)
 settle_time: 0.32           # standing before the first step and after a re-placement
 check_period: 0.1           # how often the run loop checks for the goal and falls
 recovery_spacing_scale: 1.0 # >1: a wider grid before a robot with no reachable foothold is stuck

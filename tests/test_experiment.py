@@ -326,8 +326,8 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
         _eval(out)
     # Records written before the SimConfig was recorded were made with the defaults of
     # their day: without the lower body of recovery_body_drop, the turns of recovery_turn,
-    # the stance's heading of recovery_stance_heading and ik_fallback's nearest pose,
-    # whose defaults came later.
+    # the stance's heading of recovery_stance_heading, ik_fallback's nearest pose and
+    # body_start's measured pose, whose defaults came later.
     out2 = tmp_path / "out2"
     _eval(out2)
 
@@ -340,7 +340,8 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     rewrite_records(lambda c: c.pop("sim"))
     fake_sim.clear()
     _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
-                              recovery_stance_heading=False, ik_fallback="hold"))
+                              recovery_stance_heading=False, ik_fallback="hold",
+                              body_start="planned"))
     assert fake_sim == [], "an old record without 'sim' counts as made with the defaults"
     for other in (sim, SimConfig()):
         with pytest.raises(InputError, match="config.sim"):
@@ -369,7 +370,9 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
                                  ("recovery_turn", 0.0, 0.16, "the turns off"),
                                  ("recovery_stance_heading", False, True,
                                   "the stance heading off"),
-                                 ("ik_fallback", "hold", "nearest", "the IK's 'hold'")):
+                                 ("ik_fallback", "hold", "nearest", "the IK's 'hold'"),
+                                 ("body_start", "planned", "measured",
+                                  "the planned body pose")):
         rewrite_records(lambda c, name=name: c["sim"].pop(name))
         with pytest.raises(InputError, match=re.escape(
                 f"{name} = {was!r} but this evaluation has {now!r}")):

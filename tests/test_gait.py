@@ -34,6 +34,7 @@ from footdrake.planning.step_planner import (
     stance_heading,
     stance_headings,
     standing_plan,
+    step_start_pose,
 )
 from footdrake.planning.transition import initial_state
 from footdrake.terrain.heightmap import HeightMap
@@ -412,3 +413,34 @@ def test_a_landing_records_the_step_and_whether_it_missed():
     ps = next_step(PlannerState(step), landed, NominalPolicy(), problem)
     assert (ps.footholds, ps.failed_actions) == (1, 1), \
         f"a missed foothold must count once as a foothold and a failed action: {ps}"
+
+
+def test_a_step_starts_from_the_measured_body_pose_its_yaw_unwrapped():
+    feet = np.array([[0.12, 0.1, 0.0], [0.12, -0.1, 0.0], [-0.12, 0.1, 0.0], [-0.12, -0.1, 0.0]])
+    standing = standing_plan(feet, np.array([0.0, 0.0, 0.105]), np.zeros(3), 0.0, 0.3)
+    step = replace(standing, swing_leg=0, p_WF_target=feet[0] + [0.05, 0.0, 0.0],
+                   p_WB_step=np.array([0.01, 0.0, 0.105]), rpy_step=np.array([0.0, 0.0, 3.1]))
+    measured = np.array([0.03, -0.02, 0.1]), np.array([0.05, -0.04, -3.1])
+    p, rpy = step_start_pose(step, measured)
+    np.testing.assert_array_equal(p, measured[0])
+    np.testing.assert_allclose(rpy, [0.05, -0.04, 2 * np.pi - 3.1], atol=1e-12, err_msg=(
+        "the measured yaw -3.1 must be unwrapped to 3.18, within pi of the plan's 3.1, so "
+        "the shift does not turn the body the long way round"))
+    p, rpy = step_start_pose(step)
+    assert p is step.p_WB_step and rpy is step.rpy_step, "no measurement: the plan's pose"
+    p, rpy = step_start_pose(standing, measured)
+    assert p is standing.p_WB_step, "after a plan that stood still: the standing pose"
+    # next_step starts the next plan there and turns its heading from the measured yaw.
+    problem = PlanningProblem(HeightMap.from_terrain(Terrain("flat", (0, 0), (2, 0))),
+                              np.array([2.0, 0.0]), CrawlConfig(), CandidateConfig())
+    measured = np.array([0.03, -0.02, 0.1]), np.array([0.05, -0.04, -0.3])
+    nxt = next_step(PlannerState(step), feet, NominalPolicy(), problem, measured_body=measured)
+    np.testing.assert_array_equal(nxt.plan.p_WB_start, measured[0])
+    np.testing.assert_allclose(nxt.plan.rpy_start[2], 2 * np.pi - 0.3)
+    heading = nxt.plan.rpy_step[2]
+    assert abs(angle_difference(heading, -0.3) - problem.max_yaw_rate) < 1e-9, (
+        f"the heading must turn toward the goal (+x) from the measured -0.3 rad by "
+        f"max_yaw_rate, got {heading:.3f}")
+    planned = next_step(PlannerState(step), feet, NominalPolicy(),
+                        replace(problem, body_start="planned"), measured_body=measured)
+    np.testing.assert_array_equal(planned.plan.p_WB_start, step.p_WB_step)

@@ -218,3 +218,55 @@ def test_a_robot_at_a_wall_counts_each_bump_once_not_every_check(tmp_path):
                                    max_sim_time=8.0))
     assert 1 <= out.record["falls"] <= 12, \
         f"{out.record['falls']} falls in 8 s at the wall: re-placed into it again and again?"
+
+
+def test_each_step_starts_from_the_body_pose_the_plant_measures():
+    from dataclasses import replace
+
+    from pydrake.math import RollPitchYaw
+    from pydrake.systems.analysis import Simulator
+
+    from footdrake.planning.policy import NominalPolicy
+    from footdrake.planning.step_planner import angle_difference
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import MakeWalkDiagram, set_walk_pose, standing_pose
+    from footdrake.terrain.builtin import get_builtin
+
+    terrain = get_builtin("flat")
+
+    def step_starts(cfg, t_stop=3.0):
+        """(measured p_WB, rpy_WB, the next plan) at each planner tick after the first step."""
+        pose = standing_pose(terrain, np.zeros(2), 0.1, cfg)
+        walk = MakeWalkDiagram(cfg, terrain, NominalPolicy(),
+                               cfg.perception.perceive(terrain, 0), np.array(terrain.goal), pose)
+        sim = Simulator(walk.diagram)
+        set_walk_pose(walk, sim.get_mutable_context(), pose)
+        ctx = sim.get_context()
+        plant_ctx = walk.plant.GetMyContextFromRoot(ctx)
+        planner_ctx = walk.planner.GetMyContextFromRoot(ctx)
+        body, out = walk.plant.GetBodyByName("body"), []
+        while (t := walk.planner.get_planner_state(planner_ctx).plan.t_end) < t_stop:
+            before = walk.planner.get_planner_state(planner_ctx).plan
+            sim.AdvanceTo(t)  # the tick's update reads this state, at the next advance
+            X_WB = walk.plant.EvalBodyPoseInWorld(plant_ctx, body)
+            measured = X_WB.translation(), RollPitchYaw(X_WB.rotation()).vector()
+            sim.AdvanceTo(t + 1e-4)
+            if before.swing_leg >= 0:
+                out.append((*measured, before, walk.planner.get_planner_state(planner_ctx).plan))
+        return out
+
+    cfg = SimConfig()
+    assert cfg.body_start == "measured", "the measured start is meant to be the default"
+    starts = step_starts(cfg)
+    assert len(starts) >= 4, f"3 s of crawl should close at least 4 steps, got {len(starts)}"
+    for p_WB, rpy_WB, _, plan in starts:
+        np.testing.assert_allclose(plan.p_WB_start, p_WB, atol=1e-12, err_msg=(
+            "a step must start from the body position the plant reports at its tick"))
+        np.testing.assert_allclose(plan.rpy_start, rpy_WB, atol=1e-12, err_msg=(
+            "a step must start from the body attitude the plant reports at its tick"))
+        turn = abs(angle_difference(plan.rpy_step[2], rpy_WB[2]))
+        assert turn <= 0.08 + 1e-9, f"the heading must turn from the measured yaw, by {turn}"
+    # With body_start: planned, each step starts where the previous one planned the body.
+    for _, _, before, plan in step_starts(replace(cfg, body_start="planned")):
+        np.testing.assert_array_equal(plan.p_WB_start, before.p_WB_step)
+        np.testing.assert_array_equal(plan.rpy_start, before.rpy_step)

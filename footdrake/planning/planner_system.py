@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
 from footdrake.planning.policy import FootholdPolicy
 from footdrake.planning.step_planner import PlannerState, PlanningProblem, next_step
-from footdrake.robot.model import FOOT_RADIUS, LEGS, SHANK_LENGTH
+from footdrake.robot.model import BODY_NAME, FOOT_RADIUS, LEGS, SHANK_LENGTH
 
 
 class FootholdPlanner(LeafSystem):
@@ -24,9 +25,10 @@ class FootholdPlanner(LeafSystem):
 
     The plan lives in abstract state (a PlannerState).  A periodic unrestricted update,
     ticking once per step (``period`` = the crawl's step duration, from ``offset``), closes
-    the step that has ended: it reads where the feet are (from the plant's ``body_poses``),
-    and next_step() builds the candidates, asks the policy and writes the next StepPlan,
-    which ``step_plan`` outputs to the gait.  Ticking only at step boundaries matters: every
+    the step that has ended: it reads where the feet and the body are (from the plant's
+    ``body_poses``), and next_step() builds the candidates, asks the policy and writes the
+    next StepPlan, which ``step_plan`` outputs to the gait (starting from the measured body
+    pose, with SimConfig.body_start's default).  Ticking only at step boundaries matters: every
     unrestricted update invalidates the whole diagram's state-dependent caches, the plant's
     contact solve included.
     """
@@ -50,6 +52,7 @@ class FootholdPlanner(LeafSystem):
         missed_footholds.py reads them)."""
         self._shank_index = [int(plant.GetBodyByName(f"{leg}_shank", model).index())
                              for leg in LEGS]
+        self._body_index = int(plant.GetBodyByName(BODY_NAME, model).index())
         self.body_poses_input = self.DeclareAbstractInputPort(
             "body_poses", plant.get_body_poses_output_port().Allocate())
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
@@ -70,12 +73,17 @@ class FootholdPlanner(LeafSystem):
                             for i in self._shank_index])
         return centers - [0.0, 0.0, FOOT_RADIUS]
 
+    def measured_body(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """(p_WB, rpy_WB) of the body, from the plant's body poses."""
+        X_WB = self.body_poses_input.Eval(context)[self._body_index]
+        return X_WB.translation().copy(), RollPitchYaw(X_WB.rotation()).vector()
+
     def UpdatePlan(self, context, state):
         ps = context.get_abstract_state(self._state_index).get_value()
         if context.get_time() < ps.plan.t_end - 1e-9:
             return
         new = next_step(ps, self.measured_feet(context), self._policy, self._problem,
-                        self.latencies, self.landings)
+                        self.latencies, self.landings, self.measured_body(context))
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
     def CalcStepPlan(self, context, output):

@@ -86,6 +86,9 @@ turned by up to 0.16 rad, in steps of RECOVERY_TURN_STEP, before it counts as st
 RECOVERY_TURN_STEP = 0.04
 """The heading change between two turn retries of candidates_with_recovery [rad]."""
 
+BODY_STARTS = ("measured", "planned")
+"""SimConfig.body_start's choices: where each step's body motion starts (step_start_pose)."""
+
 
 @dataclass(frozen=True)
 class PlanningProblem:
@@ -108,6 +111,9 @@ class PlanningProblem:
     recovery_stance_heading: bool = True
     """SimConfig.recovery_stance_heading: whether a stuck robot retries at the heading its
     stance points along (stance_headings)."""
+    body_start: str = "measured"
+    """SimConfig.body_start: whether a step starts from the body pose the plant measures
+    or from the one the previous step planned (step_start_pose)."""
 
     @staticmethod
     def for_walk(config, height_map: HeightMap, goal_xy) -> PlanningProblem:
@@ -119,7 +125,8 @@ class PlanningProblem:
                                recovery_body_drop=config.recovery_body_drop,
                                recovery_turn=config.recovery_turn,
                                recovery_other_legs=config.recovery_other_legs,
-                               recovery_stance_heading=config.recovery_stance_heading)
+                               recovery_stance_heading=config.recovery_stance_heading,
+                               body_start=config.body_start)
 
 
 def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
@@ -294,15 +301,43 @@ def body_drop_crawls(problem: PlanningProblem) -> list[CrawlConfig]:
             for d in ((0.5 * drop, drop) if drop > 0 else ())]
 
 
+def step_start_pose(plan: StepPlan, measured_body=None) -> tuple[np.ndarray, np.ndarray]:
+    """The body pose (p_WB, rpy_WB) the step after ``plan`` starts from, and whose yaw its
+    heading turns from.
+
+    ``measured_body`` (p_WB, rpy_WB), where the plant reports the body when ``plan`` ends,
+    is used as it is, its yaw unwrapped to within pi of the plan's heading (the shift then
+    interpolates between the two without a turn).  Without it, or after a plan that stood
+    still (the start, a re-placement: the body stood at that plan's pose), it is the pose
+    ``plan`` held during its swing.
+
+    Why the measured pose: the feet slip a little on every step, and the body with them,
+    while the plan's body pose does not move.  Over a few steps the two drift apart (a
+    traced fall: 13 degrees of yaw and 3 cm), and a step that starts from the plan's pose
+    makes the IK correct all of it within one 40 ms knot, with the feet planted: the body
+    spun 57 degrees in 0.2 s and tipped over.  Starting from the measured pose, and
+    turning from its heading, keeps each step's first knot where the robot is.
+    """
+    if measured_body is None or plan.swing_leg < 0:
+        return plan.p_WB_step, plan.rpy_step
+    p_WB, rpy_WB = measured_body
+    rpy = np.array(rpy_WB, dtype=float)
+    rpy[2] = plan.rpy_step[2] + angle_difference(rpy[2], plan.rpy_step[2])
+    return np.array(p_WB, dtype=float), rpy
+
+
 def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolicy,
               problem: PlanningProblem, latencies: list | None = None,
-              landings: list | None = None) -> PlannerState:
+              landings: list | None = None, measured_body=None) -> PlannerState:
     """Closes the current step and plans the next one (the FootholdPlanner's update).
 
     Args:
       measured_p_WF: (4, 3) where the feet' contact points are now (from the plant).
       latencies: if given, the decision's wall time [s] is appended.
       landings: if given, the closed step's Landing is appended (none for a standing plan).
+      measured_body: (p_WB, rpy_WB), where the body is now (from the plant); the next step
+        starts from it when ``problem.body_start`` is "measured" (step_start_pose).  None:
+        from the pose the current plan held.
     """
     plan = ps.plan
     footholds, failed = ps.footholds, ps.failed_actions
@@ -319,14 +354,16 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     feet = np.array(measured_p_WF, dtype=float)
     leg = CRAWL_ORDER[0] if plan.swing_leg < 0 else next_swing_leg(plan.swing_leg)
     crawl = problem.crawl
-    yaw = heading_toward(problem.goal_xy, feet[:, :2].mean(0), plan.rpy_step[2],
+    p_WB_start, rpy_start = step_start_pose(
+        plan, measured_body if problem.body_start == "measured" else None)
+    yaw = heading_toward(problem.goal_xy, feet[:, :2].mean(0), rpy_start[2],
                          problem.max_yaw_rate)
     t0 = time.perf_counter()
     state, candidates = candidates_for_some_leg(feet, yaw, leg, problem, ps.handed_off)
     turn_of, leg = leg, state.swing_leg  # whose turn it was; who swings
     if not candidates.reachable.any():
         # Hold still where we stand until the run loop re-places the robot.
-        hold = standing_plan(feet, plan.p_WB_step, plan.rpy_step, plan.t_end, crawl.step_duration)
+        hold = standing_plan(feet, p_WB_start, rpy_start, plan.t_end, crawl.step_duration)
         return replace(ps, plan=replace(hold, index=plan.index + 1), footholds=footholds,
                        failed_actions=failed, stuck=True, chosen_unreachable=False,
                        handed_off=())
@@ -341,7 +378,7 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     target = candidates.p_WF[k]
     apex = float(swing_apex(problem.height_map, feet[leg], target, crawl.step_clearance))
     new_plan = StepPlan(plan.index + 1, leg, plan.t_end, crawl.step_duration, feet, target,
-                        plan.p_WB_step, plan.rpy_step, candidates.swing_p_WB[k],
+                        p_WB_start, rpy_start, candidates.swing_p_WB[k],
                         candidates.swing_rpy_WB[k], apex, k)
     return replace(ps, plan=new_plan, footholds=footholds, failed_actions=failed,
                    decisions=ps.decisions + 1, handed_off=handed_off,

@@ -7,7 +7,7 @@ from footdrake.errors import check_choice, check_ranges
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
-from footdrake.planning.step_planner import RECOVERY_BODY_DROP, RECOVERY_TURN
+from footdrake.planning.step_planner import BODY_STARTS, RECOVERY_BODY_DROP, RECOVERY_TURN
 from footdrake.terrain.heightmap import PerceptionConfig
 
 
@@ -119,13 +119,26 @@ class SimConfig:
     proposed, lee2006 and ranking by 5 to 8 points on the training terrains and cut their
     falls (README, "The stance's own heading before giving up")."""
 
+    body_start: str = "measured"
+    """Where each step's body motion starts: "measured", the body pose the plant reports
+    when the step is planned, its heading then turned toward the goal from the measured
+    yaw; or "planned", the pose the previous step's plan held (the experiment as reported
+    before 2026-12-17's fifth run).  The feet slip a little and the body drifts with them;
+    from the planned pose the IK corrects the drift within one knot, which once spun the
+    body 57 degrees.  The default raised the success of proposed, lee2006 and ranking on
+    the training terrains by 10 to 17 points and cut their falls to 0-0.07 per run
+    (planning/step_planner.step_start_pose; README, "Each step starts where the body
+    is")."""
+
     MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0,
                               "recovery_turn": 0.0, "recovery_other_legs": False,
-                              "recovery_stance_heading": False, "ik_fallback": "hold"}
+                              "recovery_stance_heading": False, "ik_fallback": "hold",
+                              "body_start": "planned"}
     """What a run record that lacks one of these settings was made with: the behaviour
     before the setting existed, which is not (recovery_body_drop, recovery_turn,
-    recovery_stance_heading, ik_fallback) or need not stay (recovery_spacing_scale,
-    recovery_other_legs) its default (experiment/evaluate.py reads it)."""
+    recovery_stance_heading, ik_fallback, body_start) or need not stay
+    (recovery_spacing_scale, recovery_other_legs) its default (experiment/evaluate.py
+    reads it)."""
 
     def __post_init__(self):
         check_ranges(self, {"ik_period": (0, 1, "open"), "settle_time": (0, 10),
@@ -136,3 +149,4 @@ class SimConfig:
 
         check_choice(self, "ik_solver", FootIKSolver.SOLVERS)
         check_choice(self, "ik_fallback", FootIK.FALLBACKS)
+        check_choice(self, "body_start", BODY_STARTS)
