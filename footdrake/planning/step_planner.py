@@ -315,7 +315,7 @@ def step_start_pose(plan: StepPlan, measured_body=None) -> tuple[np.ndarray, np.
     while the plan's body pose does not move.  Over a few steps the two drift apart (a
     traced fall: 13 degrees of yaw and 3 cm), and a step that starts from the plan's pose
     makes the IK correct all of it within one 40 ms knot, with the feet planted: the body
-    spun 57 degrees in 0.2 s and tipped over.  Starting from the measured pose, and
+    spun 58 degrees in 0.24 s and tipped over.  Starting from the measured pose, and
     turning from its heading, keeps each step's first knot where the robot is.
     """
     if measured_body is None or plan.swing_leg < 0:

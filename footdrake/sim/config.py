@@ -125,7 +125,7 @@ class SimConfig:
     yaw; or "planned", the pose the previous step's plan held (the experiment as reported
     before 2026-12-17's fifth run).  The feet slip a little and the body drifts with them;
     from the planned pose the IK corrects the drift within one knot, which once spun the
-    body 57 degrees.  The default raised the success of proposed, lee2006 and ranking on
+    body 58 degrees.  The default raised the success of proposed, lee2006 and ranking on
     the training terrains by 10 to 17 points and cut their falls to 0-0.07 per run
     (planning/step_planner.step_start_pose; README, "Each step starts where the body
     is")."""
