@@ -18,14 +18,12 @@ whole steps froze in mid-air.
 """
 
 import argparse
-import sys
 
 import numpy as np
 from joblib import Parallel, delayed
 
-from footdrake.errors import InputError
+from footdrake.cli import config_or_exit
 from footdrake.gait.crawl import rotation_z
-from footdrake.io import config_option
 from footdrake.planning.step_planner import MISSED_TARGET_DISTANCE
 from footdrake.sim.config import SimConfig
 from footdrake.sim.walk import WalkConfig, simulate_walk
@@ -59,11 +57,7 @@ def main():
     p.add_argument("--max-sim-time", type=float, default=None)
     p.add_argument("--config", help="a SimConfig YAML file (default: the defaults)")
     args = p.parse_args()
-    try:
-        sim = config_option(SimConfig, args.config)
-    except InputError as e:  # one line and status 2, as footdrake's commands do
-        print(f"footdrake: error: {e}", file=sys.stderr)
-        raise SystemExit(2) from None
+    sim = config_or_exit(SimConfig, args.config)
     walks = [(t, s) for t in args.terrains for s in args.seeds]
     results = Parallel(n_jobs=args.jobs)(
         delayed(landings_of)(t, args.policy, s, args.max_sim_time, sim) for t, s in walks)

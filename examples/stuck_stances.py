@@ -36,15 +36,13 @@ the defaults and with `recovery_turn: 0`.
 """
 
 import argparse
-import sys
 from dataclasses import replace
 
 import numpy as np
 
 import footdrake.planning.step_planner as step_planner
-from footdrake.errors import InputError
+from footdrake.cli import config_or_exit
 from footdrake.gait.crawl import stance_triangle
-from footdrake.io import config_option
 from footdrake.planning.candidates import LIMITS_MARGIN, make_candidates
 from footdrake.planning.transition import initial_state
 from footdrake.robot.kinematics import feet_in_body, leg_ik
@@ -155,11 +153,7 @@ def main():
     p.add_argument("--max-sim-time", type=float, default=None)
     p.add_argument("--config", help="a SimConfig YAML file (default: the defaults)")
     args = p.parse_args()
-    try:
-        sim = config_option(SimConfig, args.config)
-    except InputError as e:  # one line and status 2, as footdrake's commands do
-        print(f"footdrake: error: {e}", file=sys.stderr)
-        raise SystemExit(2) from None
+    sim = config_or_exit(SimConfig, args.config)
     stuck = record_stuck_stances(args.terrains, args.policy, args.seed, args.max_sim_time, sim)
     roll_limit = float(JOINT_LIMITS[0, 0, 1]) - LIMITS_MARGIN
     print(f"{len(stuck)} stuck stances of {args.policy}, seed {args.seed}; at the lowest body "

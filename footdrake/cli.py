@@ -154,6 +154,18 @@ def _dispatch(args) -> int:
     raise AssertionError(args.command)
 
 
+def config_or_exit(cls, path):
+    """A standalone script's ``--config``: footdrake.io.config_option, and on bad input the
+    commands' one line on stderr and exit status 2 instead of a traceback."""
+    from footdrake.io import config_option
+
+    try:
+        return config_option(cls, path)
+    except InputError as e:
+        sys.stderr.write(f"footdrake: error: {e}\n")
+        raise SystemExit(2) from None
+
+
 def main(argv=None) -> int:
     """Entry point of the console script."""
     args = build_parser().parse_args(argv)
