@@ -391,9 +391,18 @@ def test_candidates_keep_their_reachability_tests_and_a_margin_can_be_relaxed():
     np.testing.assert_array_equal(loose.p_WF, c.p_WF)
 
 
-def test_a_landing_records_the_step_and_whether_it_missed():
+def _standing_on_flat():
+    """(feet (4, 3), a plan standing on them, the planning problem of flat ground with the
+    goal 2 m ahead): the start of the next_step tests below."""
     feet = np.array([[0.12, 0.1, 0.0], [0.12, -0.1, 0.0], [-0.12, 0.1, 0.0], [-0.12, -0.1, 0.0]])
     standing = standing_plan(feet, np.array([0.0, 0.0, 0.105]), np.zeros(3), 0.0, 0.3)
+    problem = PlanningProblem(HeightMap.from_terrain(Terrain("flat", (0, 0), (2, 0))),
+                              np.array([2.0, 0.0]), CrawlConfig(), CandidateConfig())
+    return feet, standing, problem
+
+
+def test_a_landing_records_the_step_and_whether_it_missed():
+    feet, standing, problem = _standing_on_flat()
     assert landing(standing, feet) is None, "a plan that stands still closes no step"
     target = np.array([0.2, 0.1, 0.03])
     step = replace(standing, swing_leg=0, p_WF_target=target,
@@ -408,16 +417,13 @@ def test_a_landing_records_the_step_and_whether_it_missed():
     landed[0] = target + [-0.025, 0.0, 0.0]
     assert landing(step, landed).missed, "2.5 cm short of the foothold is a missed foothold"
     # next_step counts the missed foothold as a failed action, from the same test.
-    problem = PlanningProblem(HeightMap.from_terrain(Terrain("flat", (0, 0), (2, 0))),
-                              np.array([2.0, 0.0]), CrawlConfig(), CandidateConfig())
     ps = next_step(PlannerState(step), landed, NominalPolicy(), problem)
     assert (ps.footholds, ps.failed_actions) == (1, 1), \
         f"a missed foothold must count once as a foothold and a failed action: {ps}"
 
 
 def test_a_step_starts_from_the_measured_body_pose_its_yaw_unwrapped():
-    feet = np.array([[0.12, 0.1, 0.0], [0.12, -0.1, 0.0], [-0.12, 0.1, 0.0], [-0.12, -0.1, 0.0]])
-    standing = standing_plan(feet, np.array([0.0, 0.0, 0.105]), np.zeros(3), 0.0, 0.3)
+    feet, standing, problem = _standing_on_flat()
     step = replace(standing, swing_leg=0, p_WF_target=feet[0] + [0.05, 0.0, 0.0],
                    p_WB_step=np.array([0.01, 0.0, 0.105]), rpy_step=np.array([0.0, 0.0, 3.1]))
     measured = np.array([0.03, -0.02, 0.1]), np.array([0.05, -0.04, -3.1])
@@ -431,8 +437,6 @@ def test_a_step_starts_from_the_measured_body_pose_its_yaw_unwrapped():
     p, rpy = step_start_pose(standing, measured)
     assert p is standing.p_WB_step, "after a plan that stood still: the standing pose"
     # next_step starts the next plan there and turns its heading from the measured yaw.
-    problem = PlanningProblem(HeightMap.from_terrain(Terrain("flat", (0, 0), (2, 0))),
-                              np.array([2.0, 0.0]), CrawlConfig(), CandidateConfig())
     measured = np.array([0.03, -0.02, 0.1]), np.array([0.05, -0.04, -0.3])
     nxt = next_step(PlannerState(step), feet, NominalPolicy(), problem, measured_body=measured)
     np.testing.assert_array_equal(nxt.plan.p_WB_start, measured[0])
