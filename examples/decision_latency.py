@@ -19,8 +19,12 @@ cold; README ("The decision") discusses it.  One BLAS thread, as in a walk.
 Instruction counts, which a noisy machine does not change (about 2 minutes)::
 
     valgrind --tool=callgrind --toggle-collect=functools_reduce \
-        python examples/decision_latency.py --time 5 --callgrind
+        "$(python -c 'import sys; print(sys.executable)')" \
+        examples/decision_latency.py --time 5 --callgrind
     callgrind_annotate callgrind.out.<pid>
+
+(valgrind is given the interpreter itself: where ``python`` is a shell script that starts
+it, as pyenv's shims are, valgrind would count the script and not follow the interpreter.)
 
 ``--callgrind`` replays the walk's decisions once, then once more each inside
 ``functools.reduce``, which ``--toggle-collect`` makes the only code counted: the total
@@ -39,10 +43,17 @@ more CPUs, a step of physics on this CPU and the decision on a thread pinned to 
 idle one.  The gaps take turns decision by decision, three rounds over the decisions, so
 that a machine's slow moments fall on all of them alike; it prints each gap's median and
 its ratio to back to back.
+
+``--grids`` asks how much of a decision in the walk grows with the number of candidates:
+it walks with grids of 5 x 3, 15 x 9 (the default) and 21 x 13 candidates over the same
+area, the grids taking turns over two rounds, and prints each one's median decision in
+the walk and the cost per added candidate.  (The walks differ a little, since the grids
+offer different footholds; each is the same walk in both rounds.)
 """
 
 import argparse
 import collections
+import dataclasses
 import functools
 import importlib
 import os
@@ -55,7 +66,7 @@ from pydrake.systems.analysis import Simulator
 
 from footdrake.learning.model import default_model_path, load_model
 from footdrake.learning.policies import ValueFunctionPolicy
-from footdrake.planning.candidates import make_candidates
+from footdrake.planning.candidates import CandidateConfig, make_candidates
 from footdrake.planning.policy import NominalPolicy
 from footdrake.sim.config import SimConfig
 from footdrake.sim.diagram import MakeWalkDiagram, set_walk_pose, standing_pose
@@ -197,6 +208,29 @@ def time_gaps(states, total, between, step, rounds=3):
     return ms
 
 
+GRIDS = ((5, 3), (15, 9), (21, 13))
+"""--grids' candidate grids (along, across the heading), all over the default grid's area."""
+
+
+def time_grids(sim, terrain, model, seconds, rounds=2):
+    """{(grid_x, grid_y): [decision ms in the walk]} of ``rounds`` walks per grid of GRIDS,
+    the grids taking turns (``--grids``)."""
+    base = sim.candidates
+    ms = {grid: [] for grid in GRIDS}
+    for _ in range(rounds):
+        for gx, gy in GRIDS:
+            # The same extent as the default grid: spacing scaled to the number of gaps.
+            grid = CandidateConfig(gx, gy, base.spacing_x * (base.grid_x - 1) / max(gx - 1, 1),
+                                   base.spacing_y * (base.grid_y - 1) / max(gy - 1, 1))
+            config = dataclasses.replace(sim, candidates=grid)
+            hm = config.perception.perceive(terrain, 0)
+            walk, simulator = walking_simulator(config, terrain,
+                                                ValueFunctionPolicy(model, "proposed"), hm)
+            simulator.AdvanceTo(seconds)
+            ms[(gx, gy)] += [t * 1e3 for t in walk.planner.latencies]
+    return ms
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--terrain", default="terrain1")
@@ -207,9 +241,24 @@ def main():
                    help="only time the decision's main functions after physics (docstring)")
     p.add_argument("--gaps", action="store_true",
                    help="only replay the decisions after different gaps (docstring)")
+    p.add_argument("--grids", action="store_true",
+                   help="only walk with three candidate grids (docstring)")
     args = p.parse_args()
     sim, terrain = SimConfig(), resolve_terrain(args.terrain)
     model = load_model(default_model_path())
+    if args.grids:
+        with one_blas_thread():
+            ms = time_grids(sim, terrain, model, args.time)
+        med = {grid: float(np.median(v)) for grid, v in ms.items()}
+        (gx0, gy0), (gx1, gy1) = GRIDS[0], GRIDS[-1]
+        slope = (med[GRIDS[-1]] - med[GRIDS[0]]) / (gx1 * gy1 - gx0 * gy0) * 1e3
+        print(f"decisions of `proposed` on {args.terrain} in the walk, by candidate grid, "
+              f"2 rounds; median ms:")
+        for (gx, gy), m in med.items():
+            print(f"  {gx:2d} x {gy:2d} = {gx * gy:3d} candidates  {m:7.3f}  "
+                  f"({len(ms[(gx, gy)])} decisions)")
+        print(f"  per added candidate: {slope:.2f} us")
+        return
     hm = sim.perception.perceive(terrain, 0)
     goal = np.asarray(terrain.goal, float)
     with one_blas_thread():

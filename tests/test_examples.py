@@ -79,6 +79,20 @@ def test_decision_latency_example_times_the_gaps(tmp_path):
     assert all(0.0 < ms < 100.0 for ms, _ in rows.values()), f"implausible times: {rows}"
 
 
+def test_decision_latency_example_times_three_grids_in_the_walk(tmp_path):
+    p = _run("decision_latency.py", "--time", 2.5, "--grids", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    lines = p.stdout.splitlines()
+    sizes, medians = [], []
+    for line in lines[1:-1]:
+        words = line.split()
+        sizes.append(int(words[4]))
+        medians.append(float(words[6]))
+        assert int(words[7].strip("(")) > 0, f"each grid makes decisions in its walks: {line}"
+    assert sizes == [15, 135, 273], f"the three grids, smallest first: {p.stdout}"
+    assert all(0.0 < m < 100.0 for m in medians), f"implausible times: {p.stdout}"
+    assert lines[-1].split()[:3] == ["per", "added", "candidate:"], p.stdout
+
 def test_stuck_stances_example_refuses_a_bad_config_in_one_line(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("recovery_turn: x\n")
