@@ -210,9 +210,11 @@ def time_gaps(states, total, between, step, rounds=3):
 
 GRIDS = ((5, 3), (15, 9), (21, 13))
 """--grids' candidate grids (along, across the heading), all over the default grid's area."""
+GRID_ROUNDS = 2
+"""--grids' walks per grid, the grids taking turns."""
 
 
-def time_grids(sim, terrain, model, seconds, rounds=2):
+def time_grids(sim, terrain, model, seconds, rounds=GRID_ROUNDS):
     """{(grid_x, grid_y): [decision ms in the walk]} of ``rounds`` walks per grid of GRIDS,
     the grids taking turns (``--grids``)."""
     base = sim.candidates
@@ -253,7 +255,7 @@ def main():
         (gx0, gy0), (gx1, gy1) = GRIDS[0], GRIDS[-1]
         slope = (med[GRIDS[-1]] - med[GRIDS[0]]) / (gx1 * gy1 - gx0 * gy0) * 1e3
         print(f"decisions of `proposed` on {args.terrain} in the walk, by candidate grid, "
-              f"2 rounds; median ms:")
+              f"{GRID_ROUNDS} rounds; median ms:")
         for (gx, gy), m in med.items():
             print(f"  {gx:2d} x {gy:2d} = {gx * gy:3d} candidates  {m:7.3f}  "
                   f"({len(ms[(gx, gy)])} decisions)")

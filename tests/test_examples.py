@@ -93,6 +93,7 @@ def test_decision_latency_example_times_three_grids_in_the_walk(tmp_path):
     assert all(0.0 < m < 100.0 for m in medians), f"implausible times: {p.stdout}"
     assert lines[-1].split()[:3] == ["per", "added", "candidate:"], p.stdout
 
+
 def test_stuck_stances_example_refuses_a_bad_config_in_one_line(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("recovery_turn: x\n")
