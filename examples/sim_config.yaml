@@ -8,8 +8,8 @@ plant:                      # the physics (DESIGN.md section 6's measured choice
   time_step: 0.002
   discrete_contact_approximation: sap   # sap | similar | lagged
   contact_model: point                  # point | hydroelastic_with_fallback
-  kp: 20.0                  # joint PD gains [N m / rad], [N m s / rad]
-  kd: 0.5
+  kp: 40.0                  # joint PD gains [N m / rad], [N m s / rad]
+  kd: 1.0
   friction: 1.0
 crawl:                      # the static crawl (gait/crawl.py)
   stride: 0.12

@@ -18,9 +18,11 @@ class PlantConfig:
     time_step: float = 0.002
     discrete_contact_approximation: str = "sap"
     contact_model: str = "point"
-    kp: float = 20.0
-    """Proportional gain of every joint's built-in PD actuator [N m / rad]."""
-    kd: float = 0.5
+    kp: float = 40.0
+    """Proportional gain of every joint's built-in PD actuator [N m / rad].  40 (with kd
+    1.0) collided 10 % less than 20 (with 0.5) on the training terrains and succeeded as
+    often or more (README, "Stiffer joints")."""
+    kd: float = 1.0
     """Derivative gain [N m s / rad]."""
     friction: float = 1.0
 
