@@ -218,6 +218,7 @@ def time_grids(sim, terrain, model, seconds, rounds=GRID_ROUNDS):
     """{(grid_x, grid_y): [decision ms in the walk]} of ``rounds`` walks per grid of GRIDS,
     the grids taking turns (``--grids``)."""
     base = sim.candidates
+    hm = sim.perception.perceive(terrain, 0)  # the grid does not change what is perceived
     ms = {grid: [] for grid in GRIDS}
     for _ in range(rounds):
         for gx, gy in GRIDS:
@@ -225,7 +226,6 @@ def time_grids(sim, terrain, model, seconds, rounds=GRID_ROUNDS):
             grid = CandidateConfig(gx, gy, base.spacing_x * (base.grid_x - 1) / max(gx - 1, 1),
                                    base.spacing_y * (base.grid_y - 1) / max(gy - 1, 1))
             config = dataclasses.replace(sim, candidates=grid)
-            hm = config.perception.perceive(terrain, 0)
             walk, simulator = walking_simulator(config, terrain,
                                                 ValueFunctionPolicy(model, "proposed"), hm)
             simulator.AdvanceTo(seconds)

@@ -154,6 +154,13 @@ def _dispatch(args) -> int:
     raise AssertionError(args.command)
 
 
+def report_input_error(e: InputError) -> int:
+    """Writes bad input's one line on stderr (``footdrake: error: <file or option>: <field>:
+    <what is wrong>``) and returns its exit status, 2."""
+    sys.stderr.write(f"footdrake: error: {e}\n")
+    return 2
+
+
 def config_or_exit(cls, path):
     """A standalone script's ``--config``: footdrake.io.config_option, and on bad input the
     commands' one line on stderr and exit status 2 instead of a traceback."""
@@ -162,8 +169,7 @@ def config_or_exit(cls, path):
     try:
         return config_option(cls, path)
     except InputError as e:
-        sys.stderr.write(f"footdrake: error: {e}\n")
-        raise SystemExit(2) from None
+        raise SystemExit(report_input_error(e)) from None
 
 
 def main(argv=None) -> int:
@@ -176,8 +182,7 @@ def main(argv=None) -> int:
     try:
         return int(_dispatch(args) or 0)
     except InputError as e:
-        sys.stderr.write(f"footdrake: error: {e}\n")
-        return 2
+        return report_input_error(e)
     except KeyboardInterrupt:
         sys.stderr.write("footdrake: interrupted\n")
         return 130
