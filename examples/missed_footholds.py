@@ -10,7 +10,11 @@ was planned).  A step whose foot lands more than 2 cm from its foothold is a mis
 foothold, a failed action of the run's record (step_planner.MISSED_TARGET_DISTANCE).
 It prints how many steps missed, how far and which way (along the step's heading:
 negative is short of the foothold), how often steps up, down and on one level missed,
-and FootIK's failures per run.
+and FootIK's failures per run.  It also counts the steps whose swing needed an apex out of
+the leg's reach (``Landing.apex_reachable``: from the body pose held during the swing, the
+foot cannot be at the apex above the start, the middle and the end of its path), how
+many of those missed, and how many such swings the walks with a fall had against those
+without (README, Known limitations, "Swings out of reach on 6 cm boxes").
 
 This is how the IK's fallback was found (README, "Out of reach: the nearest pose"):
 ``--config`` on a file holding ``ik_fallback: hold`` gives the walks before it, where
@@ -34,9 +38,10 @@ LEVEL = 0.01
 
 
 def landings_of(terrain: str, policy: str, seed: int, max_sim_time, sim: SimConfig):
-    """(rows (k, 6): miss distance, along and across the heading, rise of the step and
-    miss in height [m], 1 where the foothold was missed (Landing.missed); FootIK's
-    failures) of one walk."""
+    """(rows (k, 7): miss distance, along and across the heading, rise of the step and
+    miss in height [m], 1 where the foothold was missed (Landing.missed), 1 where the
+    swing's apex was out of reach (not Landing.apex_reachable); FootIK's failures; falls)
+    of one walk."""
     out = simulate_walk(WalkConfig(terrain=terrain, policy=policy, seed=seed,
                                    max_sim_time=max_sim_time, sim=sim))
     rows = []
@@ -44,8 +49,9 @@ def landings_of(terrain: str, policy: str, seed: int, max_sim_time, sim: SimConf
         miss = landing.p_WF_landed - landing.p_WF_target
         along, across = miss[:2] @ rotation_z(landing.yaw)  # in the step's heading frame
         rows.append((np.linalg.norm(miss), along, across,
-                     landing.p_WF_target[2] - landing.p_WF_start[2], miss[2], landing.missed))
-    return np.array(rows, float).reshape(-1, 6), out.ik_failures
+                     landing.p_WF_target[2] - landing.p_WF_start[2], miss[2], landing.missed,
+                     not landing.apex_reachable))
+    return np.array(rows, float).reshape(-1, 7), out.ik_failures, out.record["falls"]
 
 
 def main():
@@ -61,7 +67,7 @@ def main():
     walks = [(t, s) for t in args.terrains for s in args.seeds]
     results = Parallel(n_jobs=args.jobs)(
         delayed(landings_of)(t, args.policy, s, args.max_sim_time, sim) for t, s in walks)
-    a = np.concatenate([rows for rows, _ in results])
+    a = np.concatenate([rows for rows, _, _ in results])
     missed = a[:, 5] > 0
     print(f"{len(a)} steps of {args.policy} in {len(walks)} walks, {missed.sum()} of them "
           f"missed their foothold by more than {100 * MISSED_TARGET_DISTANCE:.0f} cm "
@@ -76,9 +82,17 @@ def main():
     kinds = {"up": rise > LEVEL, "down": rise < -LEVEL, "on one level": np.abs(rise) <= LEVEL}
     print("  missed, by step: " + ", ".join(
         f"{name} {missed[k].sum()} of {k.sum()}" for name, k in kinds.items()))
-    failures = [f for _, f in results]
+    failures = [f for _, f, _ in results]
     print(f"  FootIK failures per walk: {np.median(failures):.0f} median, "
           f"{min(failures)} to {max(failures)}")
+    high = a[:, 6] > 0
+    print(f"  swing apex out of reach: {high.sum()} of {len(a)} steps, "
+          f"{missed[high].sum()} of them missed (of the others {missed[~high].sum()})")
+    per_walk = np.array([[rows[:, 6].sum(), falls > 0] for rows, _, falls in results])
+    fell = per_walk[:, 1] > 0
+    print("  swings out of reach per walk: " + ", ".join(
+        f"{np.mean(per_walk[k, 0]):.1f} in the {k.sum()} walks {label}"
+        for k, label in ((fell, "with a fall"), (~fell, "without")) if k.any()))
 
 
 if __name__ == "__main__":

@@ -155,6 +155,8 @@ def test_missed_footholds_example_counts_every_step(tmp_path):
     steps, missed = int(first[0]), int(first[first.index("walks,") + 1])
     assert steps >= 4 and missed == 0, f"flat ground: every step should land: {p.stdout}"
     assert f"on one level 0 of {steps}" in p.stdout, p.stdout
+    assert f"swing apex out of reach: 0 of {steps} steps" in p.stdout, \
+        f"flat ground: every swing apex is within reach: {p.stdout}"
     bad = tmp_path / "bad.yaml"
     bad.write_text("ik_fallback: freeze\n")
     p = _run("missed_footholds.py", "--config", bad, cwd=tmp_path)

@@ -422,6 +422,19 @@ def test_a_landing_records_the_step_and_whether_it_missed():
         f"a missed foothold must count once as a foothold and a failed action: {ps}"
 
 
+def test_a_landing_says_whether_its_swing_apex_was_within_reach():
+    feet, standing, _ = _standing_on_flat()
+    # LF from its stance foothold 5 cm forward, the body 10.5 cm up as planned: a 4 cm
+    # apex is well within the 13 cm leg's reach, one at the hip's own height is not.
+    step = replace(standing, swing_leg=0, p_WF_target=feet[0] + [0.05, 0.0, 0.0],
+                   apex_z=0.04)
+    assert landing(step, feet).apex_reachable, "a 4 cm apex from a 10.5 cm body is in reach"
+    high = landing(replace(step, apex_z=0.10), feet)
+    assert not high.apex_reachable, "the foot cannot rise to the hip's height"
+    np.testing.assert_array_equal(high.p_WB_swing, standing.p_WB_step)
+    assert high.apex_z == 0.10
+
+
 def test_a_step_starts_from_the_measured_body_pose_its_yaw_unwrapped():
     feet, standing, problem = _standing_on_flat()
     step = replace(standing, swing_leg=0, p_WF_target=feet[0] + [0.05, 0.0, 0.0],

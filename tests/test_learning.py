@@ -39,7 +39,13 @@ from footdrake.learning.templates import (
     template_features,
 )
 from footdrake.planning.candidates import CandidateConfig, make_candidates
-from footdrake.planning.reward import RewardWeights, leg_reachable, reward, reward_terms
+from footdrake.planning.reward import (
+    RewardWeights,
+    leg_reachable,
+    reward,
+    reward_terms,
+    swing_apex_reachable,
+)
 from footdrake.planning.state import StateBatch
 from footdrake.planning.transition import initial_state, transition
 from footdrake.robot.kinematics import feet_reachable
@@ -416,6 +422,11 @@ def test_reward_penalises_step_edges_and_swing_collisions():
     p = np.stack([xs, np.full(3, s.p_WF[leg, 1]), np.zeros(3)], -1)
     t = reward_terms(s, p, transition(s, p, crawl), np.ones(3, bool), goal, bar, crawl)
     assert t["swing_collision"].tolist() == [0.0, 1.0, 1.0]
+    # One executed step's test (Landing.apex_reachable) agrees with the reward's term.
+    for pk, collides in zip(p, t["swing_collision"], strict=True):
+        apex = float(swing_apex(bar, s.p_WF[leg], pk, crawl.step_clearance))
+        assert swing_apex_reachable(leg, s.p_WF[leg], pk, apex, s.p_WB, s.rpy_WB) == \
+            (not collides), f"the one-step apex test disagrees with the reward at {pk}"
 
 
 def test_reward_fall_risk_from_the_next_support_triangle():

@@ -126,9 +126,7 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
     swing_collision = np.zeros(n)
     k = obstacle.nonzero()[0]
     if k.size:
-        pts = np.empty((k.size, 3, 3))  # (k, 3 points, xyz)
-        pts[..., :2] = a[None, None, :2] + _APEX_FRACTIONS * (p[k, None, :2] - a[:2])
-        pts[..., 2] = apex_z[k, None]
+        pts = swing_apex_points(a, p[k], apex_z[k])
         swing_collision[k] = ~reduce_last(np.logical_and,
                                           leg_reachable(pts, leg, state.p_WB, state.rpy_WB))
 
@@ -146,6 +144,26 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
 
 _APEX_FRACTIONS = np.array([0.0, 0.5, 1.0])[:, None]
 """Where along the swing path the foot must reach the apex: above its start, middle, end."""
+
+
+def swing_apex_points(p_start: np.ndarray, p_end: np.ndarray, apex_z) -> np.ndarray:
+    """(k, 3, 3) the points where swings from ``p_start`` (3,) to each of ``p_end`` (k, 3)
+    must be at their apex ``apex_z`` (k,): above the start, the middle and the end."""
+    p_end = np.asarray(p_end, float).reshape(-1, 3)
+    pts = np.empty((len(p_end), 3, 3))  # (k, 3 points, xyz)
+    pts[..., :2] = p_start[None, None, :2] + _APEX_FRACTIONS * (p_end[:, None, :2] - p_start[:2])
+    pts[..., 2] = np.reshape(apex_z, (-1, 1))
+    return pts
+
+
+def swing_apex_reachable(leg: int, p_start: np.ndarray, p_end: np.ndarray, apex_z: float,
+                         p_WB: np.ndarray, rpy_WB: np.ndarray) -> bool:
+    """Whether ``leg``'s foot can be at the apex ``apex_z`` above the start, the middle and
+    the end of its swing ``p_start`` -> ``p_end`` (contact points (3,)) from the body pose
+    held during the swing: the test of the swing-collision term, for one executed step
+    (a step whose apex is out of reach strikes whatever it had to clear)."""
+    pts = swing_apex_points(np.asarray(p_start, float), p_end, apex_z)
+    return bool(leg_reachable(pts, leg, np.asarray(p_WB, float), np.asarray(rpy_WB, float)).all())
 
 
 def leg_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndarray,

@@ -17,6 +17,7 @@ from footdrake.gait.plan import StepPlan
 from footdrake.gait.swing import swing_apex
 from footdrake.planning.candidates import CandidateConfig, make_candidates
 from footdrake.planning.policy import FootholdPolicy, candidate_index
+from footdrake.planning.reward import swing_apex_reachable
 from footdrake.planning.transition import initial_state
 from footdrake.terrain.heightmap import HeightMap
 
@@ -27,18 +28,30 @@ MISSED_TARGET_DISTANCE = 0.02
 @dataclass(frozen=True, eq=False)
 class Landing:
     """One closed step: the swing leg, its lift-off point, its foothold and where its foot
-    stood when the step ended (all (3,) contact points), and the step's heading [rad]."""
+    stood when the step ended (all (3,) contact points), the step's heading [rad], and the
+    swing as planned: the body pose held during it and the apex height (StepPlan)."""
 
     leg: int
     p_WF_start: np.ndarray
     p_WF_target: np.ndarray
     p_WF_landed: np.ndarray
     yaw: float
+    p_WB_swing: np.ndarray
+    rpy_swing: np.ndarray
+    apex_z: float
 
     @property
     def missed(self) -> bool:
         """Whether the foot landed farther than MISSED_TARGET_DISTANCE from its foothold."""
         return bool(np.linalg.norm(self.p_WF_landed - self.p_WF_target) > MISSED_TARGET_DISTANCE)
+
+    @property
+    def apex_reachable(self) -> bool:
+        """Whether the leg could be at the planned apex above the start, the middle and the
+        end of its swing from the swing's body pose (reward.swing_apex_reachable): where
+        not, the foot went as high as it could and struck what it had to clear."""
+        return swing_apex_reachable(self.leg, self.p_WF_start, self.p_WF_target, self.apex_z,
+                                    self.p_WB_swing, self.rpy_swing)
 
 
 def landing(plan: StepPlan, measured_p_WF: np.ndarray) -> Landing | None:
@@ -48,7 +61,9 @@ def landing(plan: StepPlan, measured_p_WF: np.ndarray) -> Landing | None:
         return None
     leg = plan.swing_leg
     return Landing(leg, np.array(plan.p_WF[leg], float), np.array(plan.p_WF_target, float),
-                   np.array(measured_p_WF[leg], float), float(plan.rpy_step[2]))
+                   np.array(measured_p_WF[leg], float), float(plan.rpy_step[2]),
+                   np.array(plan.p_WB_step, float), np.array(plan.rpy_step, float),
+                   float(plan.apex_z))
 
 
 @dataclass(frozen=True, eq=False)
