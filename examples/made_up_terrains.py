@@ -1,14 +1,15 @@
 """Terrain files beyond the test set, for a robustness check of the policies.
 
-    python examples/made_up_terrains.py --out sweep_terrains
+    python examples/made_up_terrains.py --out sweep_terrains [--seed 7] [--max-height 0.06]
     footdrake evaluate --terrains sweep_terrains/*.json \\
         --policies proposed lee2006 ranking nominal expert --runs 1 --jobs 2 --out sweep
 
 Writes 14 ``footdrake-terrain/1`` files (README, Known limitations, "Harder terrains than
 the test set"), all from one seeded generator, so the same files come out every time:
 
-- ``rand0`` ... ``rand5``: 5 to 25 boxes each, 3-40 cm wide, 0.5-6 cm high, scattered over
-  the 2 m to the goal;
+- ``rand0`` ... ``rand5``: 5 to 25 boxes each, 3-40 cm wide, 0.5-6 cm high (``--max-height``
+  sets the 6 cm; the boxes' places and sizes do not depend on it), scattered over the 2 m
+  to the goal;
 - ``grid``: 30 random 1-5 cm blocks given as a height-map grid (1 cm cells), which the
   terrain reader turns into boxes;
 - ``diag``: a 4 cm box crossed toward a goal 22 degrees off the start heading;
@@ -32,8 +33,9 @@ from footdrake.io import atomic_write_json
 from footdrake.terrain.io import load_terrain
 
 
-def made_up_terrains(seed: int = 7) -> dict[str, dict]:
-    """The terrain documents by name (JSON-ready dicts, ``footdrake-terrain/1``)."""
+def made_up_terrains(seed: int = 7, max_height: float = 0.06) -> dict[str, dict]:
+    """The terrain documents by name (JSON-ready dicts, ``footdrake-terrain/1``);
+    ``max_height`` is the highest box of the random fields [m]."""
     rng = np.random.default_rng(seed)
     docs = {}
 
@@ -50,7 +52,7 @@ def made_up_terrains(seed: int = 7) -> dict[str, dict]:
         for _ in range(rng.integers(5, 25)):
             x, y = rng.uniform(0.35, 1.9), rng.uniform(-0.4, 0.4)
             sx, sy = rng.uniform(0.03, 0.4, 2)
-            boxes.append(box(x, y, rng.uniform(0.005, 0.06), sx, sy))
+            boxes.append(box(x, y, rng.uniform(0.005, max_height), sx, sy))
         add(f"rand{i}", [0.0, 0.0], [2.1, 0.0], boxes)
     add("diag", [0.0, 0.0], [1.5, 0.6], [box(0.7, 0.3, 0.04, 0.2, 0.8)])
     add("wall", [0.0, 0.0], [1.2, 0.0], [box(0.6, 0.0, 0.2, 0.1, 2.0)])
@@ -74,9 +76,16 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="folder for the terrain files (made if missing)")
     p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--max-height", type=float, default=0.06,
+                   help="highest box of the random fields rand0-rand5 [m] (default 0.06; "
+                        "the built-in terrains keep neighbouring heights within 0.04)")
     args = p.parse_args()
+    if not 0.005 < args.max_height <= 0.3:
+        print(f"footdrake: error: --max-height: must be in (0.005, 0.3] m, got "
+              f"{args.max_height}", file=sys.stderr)
+        raise SystemExit(2)
     out = Path(args.out)
-    docs = made_up_terrains(args.seed)
+    docs = made_up_terrains(args.seed, args.max_height)
     try:
         out.mkdir(parents=True, exist_ok=True)
         for name, doc in docs.items():

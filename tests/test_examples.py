@@ -141,6 +141,19 @@ def test_made_up_terrains_example_writes_the_same_readable_files(tmp_path):
     assert _run("made_up_terrains.py", "--out", "b", cwd=tmp_path).returncode == 0
     assert all(f.read_bytes() == (tmp_path / "b" / f.name).read_bytes() for f in files), \
         "the same seed must write the same files"
+    low = _run("made_up_terrains.py", "--out", "low", "--max-height", 0.04, cwd=tmp_path)
+    assert low.returncode == 0, low.stderr[-2000:]
+    for name, t in terrains.items():
+        t_low = load_terrain(tmp_path / "low" / f"{name}.json")
+        if name.startswith("rand"):
+            assert max(b.size[2] for b in t_low.boxes) <= 0.04 < max(b.size[2] for b in t.boxes)
+            assert [b.size[:2] for b in t_low.boxes] == [b.size[:2] for b in t.boxes], \
+                "--max-height must change the random boxes' heights only"
+        else:
+            assert t_low.boxes == t.boxes, f"{name}: --max-height must leave it alone"
+    bad = _run("made_up_terrains.py", "--out", "c", "--max-height", 0, cwd=tmp_path)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+    assert "--max-height" in bad.stderr and not (tmp_path / "c").exists(), bad.stderr
     (tmp_path / "plain").write_text("x")
     bad = _run("made_up_terrains.py", "--out", "plain", cwd=tmp_path)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "plain" in bad.stderr, \
