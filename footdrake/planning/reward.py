@@ -160,8 +160,8 @@ def swing_apex_reachable(leg: int, p_start: np.ndarray, p_end: np.ndarray, apex_
                          p_WB: np.ndarray, rpy_WB: np.ndarray) -> bool:
     """Whether ``leg``'s foot can be at the apex ``apex_z`` above the start, the middle and
     the end of its swing ``p_start`` -> ``p_end`` (contact points (3,)) from the body pose
-    held during the swing: the test of the swing-collision term, for one executed step
-    (a step whose apex is out of reach strikes whatever it had to clear)."""
+    held during the swing: the test of the swing-collision term (which predicts a strike
+    where it fails and the path crosses an obstacle), for one executed step."""
     pts = swing_apex_points(np.asarray(p_start, float), p_end, apex_z)
     return bool(leg_reachable(pts, leg, np.asarray(p_WB, float), np.asarray(rpy_WB, float)).all())
 

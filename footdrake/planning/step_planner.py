@@ -48,8 +48,10 @@ class Landing:
     @property
     def apex_reachable(self) -> bool:
         """Whether the leg could be at the planned apex above the start, the middle and the
-        end of its swing from the swing's body pose (reward.swing_apex_reachable): where
-        not, the foot went as high as it could and struck what it had to clear."""
+        end of its swing from the swing's body pose (reward.swing_apex_reachable).  Where
+        not, the foot rose only as high as its leg goes, and the reward predicts that it
+        strikes what it had to clear; most such swings still land (README, Known
+        limitations, "Boxes higher than 4 cm")."""
         return swing_apex_reachable(self.leg, self.p_WF_start, self.p_WF_target, self.apex_z,
                                     self.p_WB_swing, self.rpy_swing)
 
