@@ -237,6 +237,26 @@ def eval_throughput(runs: int, sim_time: float, jobs: int) -> float:
         return 60.0 * runs / (time.perf_counter() - t0)
 
 
+def machine() -> dict:
+    """What the figures were measured on: the CPU's model name (Linux's /proc/cpuinfo, else
+    platform.processor()), the CPU count and the versions of Python, numpy and drake.
+    Benches from different machines differ by factors of two or three (README,
+    Performance), so a bench file says which machine it comes from."""
+    import platform
+    from importlib import metadata
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f
+                        if line.startswith("model name")), cpu)
+    except OSError:
+        pass  # not Linux: platform's name stands
+    return {"cpu_model": cpu, "cpu_count": os.cpu_count(),
+            "python": platform.python_version(), "numpy": np.__version__,
+            "drake": metadata.version("drake")}
+
+
 def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = None,
               log=print) -> dict:
     """Measures everything; returns DESIGN.md's bench keys plus ``details``."""
@@ -259,6 +279,7 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
     details = {
         "config": {"terrain": cfg.terrain, "walk_time_s": cfg.walk_time, "repeats": cfg.repeats,
                    "cpu_count": os.cpu_count()},
+        "machine": machine(),
         "realtime_factor": _stats(closed),
         "plant_only_realtime_factor": _stats(plant),
         "closed_over_plant": _stats(np.array(closed) / np.array(plant)),
@@ -297,7 +318,10 @@ def format_table(result: dict) -> str:
     def row(label, s, unit):
         return f"{label:44s} {s['median']:10.3f} {unit:8s} [{s['min']:.3f} .. {s['max']:.3f}]"
 
-    lines = [f"{'figure':44s} {'median':>10s} {'unit':8s} [min .. max]",
+    m = d.get("machine")
+    lines = [f"measured on {m['cpu_model']} ({m['cpu_count']} CPUs), Python {m['python']}, "
+             f"numpy {m['numpy']}, drake {m['drake']}"] if m else []
+    lines += [f"{'figure':44s} {'median':>10s} {'unit':8s} [min .. max]",
              row("closed-loop real-time factor", d["realtime_factor"], "x"),
              row("bare plant real-time factor (standing)", d["plant_only_realtime_factor"], "x"),
              row("closed loop / bare plant", d["closed_over_plant"], ""),

@@ -22,6 +22,10 @@ def test_bench_quick_writes_every_key(run_cli, tmp_path):
     assert result["n_candidates"] >= 100
     assert "closed-loop real-time factor" in p.stdout, "the readable table is printed"
     assert set(result["details"]["decision_latency_ms_by_candidates"]) == {"25", "100", "135"}
+    machine = result["details"]["machine"]
+    assert machine["cpu_model"] and machine["cpu_count"] >= 1 and machine["drake"][0].isdigit(), \
+        f"a bench file must say which machine it was measured on: {machine}"
+    assert f"measured on {machine['cpu_model']}" in p.stdout, "the table says the machine"
 
 
 def test_bench_rejects_an_output_in_a_missing_folder(run_cli, tmp_path):
