@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from footdrake.cli import report_input_error
 from footdrake.errors import InputError
 from footdrake.io import atomic_write_json
 from footdrake.terrain.io import load_terrain
@@ -81,9 +82,8 @@ def main():
                         "the built-in terrains keep neighbouring heights within 0.04)")
     args = p.parse_args()
     if not 0.005 < args.max_height <= 0.3:
-        print(f"footdrake: error: --max-height: must be in (0.005, 0.3] m, got "
-              f"{args.max_height}", file=sys.stderr)
-        raise SystemExit(2)
+        raise SystemExit(report_input_error(InputError(
+            "--max-height", args.max_height, "must be in (0.005, 0.3] m")))
     out = Path(args.out)
     docs = made_up_terrains(args.seed, args.max_height)
     try:

@@ -88,10 +88,10 @@ def main():
     high = a[:, 6] > 0
     print(f"  swing apex out of reach: {high.sum()} of {len(a)} steps, "
           f"{missed[high].sum()} of them missed (of the others {missed[~high].sum()})")
-    per_walk = np.array([[rows[:, 6].sum(), falls > 0] for rows, _, falls in results])
-    fell = per_walk[:, 1] > 0
+    per_walk = np.array([rows[:, 6].sum() for rows, _, _ in results])
+    fell = np.array([falls > 0 for _, _, falls in results])
     print("  swings out of reach per walk: " + ", ".join(
-        f"{np.mean(per_walk[k, 0]):.1f} in the {k.sum()} walks {label}"
+        f"{per_walk[k].mean():.1f} in the {k.sum()} walks {label}"
         for k, label in ((fell, "with a fall"), (~fell, "without")) if k.any()))
 
 

@@ -146,13 +146,13 @@ _APEX_FRACTIONS = np.array([0.0, 0.5, 1.0])[:, None]
 """Where along the swing path the foot must reach the apex: above its start, middle, end."""
 
 
-def swing_apex_points(p_start: np.ndarray, p_end: np.ndarray, apex_z) -> np.ndarray:
+def swing_apex_points(p_start: np.ndarray, p_end: np.ndarray, apex_z: np.ndarray) -> np.ndarray:
     """(k, 3, 3) the points where swings from ``p_start`` (3,) to each of ``p_end`` (k, 3)
-    must be at their apex ``apex_z`` (k,): above the start, the middle and the end."""
-    p_end = np.asarray(p_end, float).reshape(-1, 3)
+    must be at their apex ``apex_z`` (k,): above the start, the middle and the end (arrays
+    as given: reward_terms calls it on the decision's hot path)."""
     pts = np.empty((len(p_end), 3, 3))  # (k, 3 points, xyz)
     pts[..., :2] = p_start[None, None, :2] + _APEX_FRACTIONS * (p_end[:, None, :2] - p_start[:2])
-    pts[..., 2] = np.reshape(apex_z, (-1, 1))
+    pts[..., 2] = apex_z[:, None]
     return pts
 
 
@@ -162,7 +162,8 @@ def swing_apex_reachable(leg: int, p_start: np.ndarray, p_end: np.ndarray, apex_
     the end of its swing ``p_start`` -> ``p_end`` (contact points (3,)) from the body pose
     held during the swing: the test of the swing-collision term (which predicts a strike
     where it fails and the path crosses an obstacle), for one executed step."""
-    pts = swing_apex_points(np.asarray(p_start, float), p_end, apex_z)
+    pts = swing_apex_points(np.asarray(p_start, float), np.asarray(p_end, float)[None],
+                            np.array([apex_z], float))
     return bool(leg_reachable(pts, leg, np.asarray(p_WB, float), np.asarray(rpy_WB, float)).all())
 
 
