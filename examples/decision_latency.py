@@ -51,7 +51,6 @@ the walk and the cost per added candidate.  (The walks differ a little, since th
 offer different footholds; each is the same walk in both rounds.)
 """
 
-import argparse
 import collections
 import dataclasses
 import functools
@@ -64,6 +63,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
+from footdrake.cli import ArgumentParser, positive_float, run_script
 from footdrake.learning.model import default_model_path, load_model
 from footdrake.learning.policies import ValueFunctionPolicy
 from footdrake.planning.candidates import CandidateConfig, make_candidates
@@ -234,9 +234,10 @@ def time_grids(sim, terrain, model, seconds, rounds=GRID_ROUNDS):
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--terrain", default="terrain1")
-    p.add_argument("--time", type=float, default=20.0, help="simulated seconds of the walk")
+    p.add_argument("--time", type=positive_float, default=20.0,
+                   help="simulated seconds of the walk")
     p.add_argument("--callgrind", action="store_true",
                    help="only replay the decisions for callgrind (see the docstring)")
     p.add_argument("--parts", action="store_true",
@@ -342,4 +343,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

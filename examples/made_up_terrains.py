@@ -22,13 +22,11 @@ the test set"), all from one seeded generator, so the same files come out every 
 None of them is a test terrain or was used to tune anything.
 """
 
-import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from footdrake.cli import report_input_error
+from footdrake.cli import ArgumentParser, nonneg_int, run_script
 from footdrake.errors import InputError
 from footdrake.io import atomic_write_json
 from footdrake.terrain.io import load_terrain
@@ -74,16 +72,15 @@ def made_up_terrains(seed: int = 7, max_height: float = 0.06) -> dict[str, dict]
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="folder for the terrain files (made if missing)")
-    p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--seed", type=nonneg_int, default=7)
     p.add_argument("--max-height", type=float, default=0.06,
                    help="highest box of the random fields rand0-rand5 [m] (default 0.06; "
                         "the built-in terrains keep neighbouring heights within 0.04)")
     args = p.parse_args()
     if not 0.005 < args.max_height <= 0.3:
-        raise SystemExit(report_input_error(InputError(
-            "--max-height", args.max_height, "must be in (0.005, 0.3] m")))
+        raise InputError("--max-height", args.max_height, "must be in (0.005, 0.3] m")
     out = Path(args.out)
     docs = made_up_terrains(args.seed, args.max_height)
     try:
@@ -92,11 +89,10 @@ def main():
             path = out / f"{name}.json"
             atomic_write_json(path, doc)
             load_terrain(path)  # each file must read back as a terrain
-    except (OSError, InputError) as e:  # one line and status 2, as footdrake's commands do
-        print(f"footdrake: error: {args.out}: {e}", file=sys.stderr)
-        raise SystemExit(2) from None
+    except OSError as e:  # run_script reports it in one line, with status 2
+        raise InputError(args.out, "folder", e.strerror or str(e)) from None
     print(f"wrote {len(docs)} terrain files to {out}")
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

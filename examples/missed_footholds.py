@@ -21,13 +21,13 @@ This is how the IK's fallback was found (README, "Out of reach: the nearest pose
 whole steps froze in mid-air.
 """
 
-import argparse
 
 import numpy as np
 from joblib import Parallel, delayed
 
-from footdrake.cli import config_or_exit
+from footdrake.cli import ArgumentParser, nonneg_int, positive_float, positive_int, run_script
 from footdrake.gait.crawl import rotation_z
+from footdrake.io import config_option
 from footdrake.planning.step_planner import MISSED_TARGET_DISTANCE
 from footdrake.sim.config import SimConfig
 from footdrake.sim.walk import WalkConfig, simulate_walk
@@ -55,15 +55,15 @@ def landings_of(terrain: str, policy: str, seed: int, max_sim_time, sim: SimConf
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--policy", default="proposed")
     p.add_argument("--terrains", nargs="+", default=list(training_terrain_names()))
-    p.add_argument("--seeds", type=int, nargs="+", default=[20])
-    p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--max-sim-time", type=float, default=None)
+    p.add_argument("--seeds", type=nonneg_int, nargs="+", default=[20])
+    p.add_argument("--jobs", type=positive_int, default=2)
+    p.add_argument("--max-sim-time", type=positive_float, default=None)
     p.add_argument("--config", help="a SimConfig YAML file (default: the defaults)")
     args = p.parse_args()
-    sim = config_or_exit(SimConfig, args.config)
+    sim = config_option(SimConfig, args.config)
     walks = [(t, s) for t in args.terrains for s in args.seeds]
     results = Parallel(n_jobs=args.jobs)(
         delayed(landings_of)(t, args.policy, s, args.max_sim_time, sim) for t, s in walks)
@@ -96,4 +96,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

@@ -11,10 +11,10 @@ docs/results/runs.csv) and splits each (terrain, policy) pair's falls into the t
 ``--jobs 2``.
 """
 
-import argparse
 
 from joblib import Parallel, delayed
 
+from footdrake.cli import ArgumentParser, nonneg_int, positive_float, positive_int, run_script
 from footdrake.experiment.commands import REPRODUCE_POLICIES
 from footdrake.experiment.evaluate import TEST_TERRAINS
 from footdrake.sim.walk import WalkConfig, simulate_walk
@@ -28,13 +28,13 @@ def falls_of(terrain: str, policy: str, seed: int, max_sim_time: float | None):
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--terrains", nargs="+", default=list(TEST_TERRAINS))
     p.add_argument("--policies", nargs="+", default=list(REPRODUCE_POLICIES))
-    p.add_argument("--runs", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0, help="run k uses seed SEED + k")
-    p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--max-sim-time", type=float, default=None)
+    p.add_argument("--runs", type=positive_int, default=10)
+    p.add_argument("--seed", type=nonneg_int, default=0, help="run k uses seed SEED + k")
+    p.add_argument("--jobs", type=positive_int, default=2)
+    p.add_argument("--max-sim-time", type=positive_float, default=None)
     args = p.parse_args()
     grid = [(t, pol, args.seed + k) for t in args.terrains for pol in args.policies
             for k in range(args.runs)]
@@ -56,4 +56,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

@@ -35,14 +35,14 @@ README (Results, "Most stuck stances are past the hip roll's reach") reports its
 the defaults and with `recovery_turn: 0`.
 """
 
-import argparse
 from dataclasses import replace
 
 import numpy as np
 
 import footdrake.planning.step_planner as step_planner
-from footdrake.cli import config_or_exit
+from footdrake.cli import ArgumentParser, nonneg_int, positive_float, run_script
 from footdrake.gait.crawl import stance_triangle
+from footdrake.io import config_option
 from footdrake.planning.candidates import LIMITS_MARGIN, make_candidates
 from footdrake.planning.transition import initial_state
 from footdrake.robot.kinematics import feet_in_body, leg_ik
@@ -146,14 +146,14 @@ def diagnose(feet, yaw, leg, problem) -> tuple[list[str], float]:
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--policy", default="proposed")
     p.add_argument("--terrains", nargs="+", default=list(training_terrain_names()))
-    p.add_argument("--seed", type=int, default=20)
-    p.add_argument("--max-sim-time", type=float, default=None)
+    p.add_argument("--seed", type=nonneg_int, default=20)
+    p.add_argument("--max-sim-time", type=positive_float, default=None)
     p.add_argument("--config", help="a SimConfig YAML file (default: the defaults)")
     args = p.parse_args()
-    sim = config_or_exit(SimConfig, args.config)
+    sim = config_option(SimConfig, args.config)
     stuck = record_stuck_stances(args.terrains, args.policy, args.seed, args.max_sim_time, sim)
     roll_limit = float(JOINT_LIMITS[0, 0, 1]) - LIMITS_MARGIN
     print(f"{len(stuck)} stuck stances of {args.policy}, seed {args.seed}; at the lowest body "
@@ -174,4 +174,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

@@ -8,13 +8,13 @@ success rate, mean fall-overs and mean collisions.  The test terrains are never 
 tune here, then run `footdrake reproduce` once.
 """
 
-import argparse
 import tempfile
 from pathlib import Path
 
 import numpy as np
 from joblib import Parallel, delayed
 
+from footdrake.cli import ArgumentParser, nonneg_int, positive_int, run_script
 from footdrake.experts.io import load_demos
 from footdrake.learning.model import TrainConfig, default_demos_path, save_model, train
 from footdrake.sim.walk import WalkConfig, run_walk
@@ -22,12 +22,12 @@ from footdrake.terrain.builtin import training_terrain_names
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--alpha", type=float, nargs="+", default=[TrainConfig().alpha])
     p.add_argument("--C", type=float, nargs="+", default=[TrainConfig().ranking_C])
     p.add_argument("--policy", default="proposed", choices=("proposed", "lee2006", "ranking"))
-    p.add_argument("--seeds", type=int, nargs="+", default=[11, 12])
-    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--seeds", type=nonneg_int, nargs="+", default=[11, 12])
+    p.add_argument("--jobs", type=positive_int, default=2)
     args = p.parse_args()
     demos = load_demos(default_demos_path())
     with tempfile.TemporaryDirectory() as tmp:
@@ -47,4 +47,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

@@ -10,18 +10,18 @@ targets into joint targets, and the joints' PD actuators track them.  The record
 self-contained HTML file: open it in any browser, offline.
 """
 
-import argparse
 import json
 
+from footdrake.cli import ArgumentParser, nonneg_int, positive_float, run_script
 from footdrake.sim.walk import WalkConfig, run_walk
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--terrain", default="terrain1")
     p.add_argument("--policy", default="proposed")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-sim-time", type=float, default=None)
+    p.add_argument("--seed", type=nonneg_int, default=0)
+    p.add_argument("--max-sim-time", type=positive_float, default=None)
     p.add_argument("--html", default="walk_terrain.html")
     args = p.parse_args()
     record = run_walk(WalkConfig(terrain=args.terrain, policy=args.policy, seed=args.seed,
@@ -32,4 +32,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

@@ -18,15 +18,18 @@ _SIM_CONFIG_HELP = ("YAML SimConfig: plant, crawl, candidates, perception, monit
                     "(keys left out keep their defaults)")
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with DESIGN.md's one-line error format and exit status 2."""
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with DESIGN.md's one-line error format and exit status 2 (the ``footdrake``
+    command and the example scripts): ``footdrake: error: <prog>: usage: <what is wrong>``,
+    where argparse would print its usage block and then the error."""
 
     def error(self, message):  # noqa: D401 - argparse API
         sys.stderr.write(f"footdrake: error: {self.prog}: usage: {message}\n")
         sys.exit(2)
 
 
-def _positive_float(text: str) -> float:
+def positive_float(text: str) -> float:
+    """argparse type: a positive finite number (an error argparse reports in one line)."""
     try:
         v = float(text)
     except ValueError:
@@ -36,7 +39,8 @@ def _positive_float(text: str) -> float:
     return v
 
 
-def _nonneg_int(text: str) -> int:
+def nonneg_int(text: str) -> int:
+    """argparse type: an integer >= 0 (a seed, a count)."""
     try:
         v = int(text)
     except ValueError:
@@ -46,32 +50,33 @@ def _nonneg_int(text: str) -> int:
     return v
 
 
-def _positive_int(text: str) -> int:
-    v = _nonneg_int(text)
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (runs, jobs)."""
+    v = nonneg_int(text)
     if v == 0:
         raise argparse.ArgumentTypeError(f"must be >= 1: {text!r}")
     return v
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="footdrake", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = ArgumentParser(prog="footdrake", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
 
     w = sub.add_parser("walk", help="walk one terrain with one policy in simulation")
     w.add_argument("--terrain", default="terrain1", help="built-in terrain name or terrain file")
     w.add_argument("--policy", default="proposed", help=_POLICY_HELP)
     w.add_argument("--model", default=None, help="model file (default: the bundled model)")
-    w.add_argument("--seed", type=_nonneg_int, default=0)
+    w.add_argument("--seed", type=nonneg_int, default=0)
     w.add_argument("--html", default=None, help="save a Meshcat recording as self-contained HTML")
     w.add_argument("--json", default=None, help="write the run's metrics as JSON")
-    w.add_argument("--max-sim-time", type=_positive_float, default=None,
+    w.add_argument("--max-sim-time", type=positive_float, default=None,
                    help="simulated seconds before giving up (default: from the terrain length)")
     w.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
     w.add_argument("--no-progress", action="store_true",
                    help="no progress bar (none either when stderr is not a terminal)")
 
     t = sub.add_parser("terrain", help="list, export or show terrains")
-    tsub = t.add_subparsers(dest="terrain_command", required=True, parser_class=_Parser)
+    tsub = t.add_subparsers(dest="terrain_command", required=True, parser_class=ArgumentParser)
     tsub.add_parser("list", help="list the built-in terrains")
     te = tsub.add_parser("export", help="write a built-in terrain as a terrain file")
     te.add_argument("name")
@@ -84,8 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--expert", required=True, choices=("oracle", "interactive"))
     d.add_argument("--terrains", nargs="+", default=None,
                    help="training terrains (names or files; default: the built-in training set)")
-    d.add_argument("--count", type=_positive_int, default=29)
-    d.add_argument("--seed", type=_nonneg_int, default=0)
+    d.add_argument("--count", type=positive_int, default=29)
+    d.add_argument("--seed", type=nonneg_int, default=0)
     d.add_argument("--config", default=None,
                    help="YAML SimConfig: the crawl, candidates and perception the expert "
                         "demonstrates with (default: the defaults)")
@@ -103,19 +108,19 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--terrains", nargs="+",
                    default=["terrain1", "terrain2", "terrain3", "terrain4"])
     e.add_argument("--policies", nargs="+", default=["proposed", "lee2006"], help=_POLICY_HELP)
-    e.add_argument("--runs", type=_positive_int, default=10)
-    e.add_argument("--seed", type=_nonneg_int, default=0, help="run k uses seed SEED + k")
-    e.add_argument("--jobs", type=_positive_int, default=1)
+    e.add_argument("--runs", type=positive_int, default=10)
+    e.add_argument("--seed", type=nonneg_int, default=0, help="run k uses seed SEED + k")
+    e.add_argument("--jobs", type=positive_int, default=1)
     e.add_argument("--html-dir", default=None)
-    e.add_argument("--max-sim-time", type=_positive_float, default=None)
+    e.add_argument("--max-sim-time", type=positive_float, default=None)
     e.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
     e.add_argument("--out", required=True)
     e.add_argument("--no-progress", action="store_true")
 
     r = sub.add_parser("reproduce", help="the paper's whole protocol: demos, train, evaluate")
     r.add_argument("--out", required=True)
-    r.add_argument("--jobs", type=_positive_int, default=2)
-    r.add_argument("--runs", type=_positive_int, default=10)
+    r.add_argument("--jobs", type=positive_int, default=2)
+    r.add_argument("--runs", type=positive_int, default=10)
     r.add_argument("--config", default=None,
                    help="YAML SimConfig for every stage: the demonstrations' crawl, "
                         "candidates and perception, and the runs (default: the defaults)")
@@ -161,15 +166,15 @@ def report_input_error(e: InputError) -> int:
     return 2
 
 
-def config_or_exit(cls, path):
-    """A standalone script's ``--config``: footdrake.io.config_option, and on bad input the
-    commands' one line on stderr and exit status 2 instead of a traceback."""
-    from footdrake.io import config_option
-
+def run_script(main) -> None:
+    """A standalone script's entry point (the examples): exits with ``main()``'s status,
+    and on bad input (InputError: a terrain, model or config file, an option) with the
+    commands' one line on stderr and status 2 instead of a traceback."""
     try:
-        return config_option(cls, path)
+        status = main()
     except InputError as e:
-        raise SystemExit(report_input_error(e)) from None
+        status = report_input_error(e)
+    sys.exit(status or 0)
 
 
 def main(argv=None) -> int:

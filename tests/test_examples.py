@@ -175,3 +175,28 @@ def test_missed_footholds_example_counts_every_step(tmp_path):
     p = _run("missed_footholds.py", "--config", bad, cwd=tmp_path)
     assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
     assert "ik_fallback" in p.stderr and "Traceback" not in p.stderr, p.stderr
+
+
+SCRIPTS = sorted(p.name for p in EXAMPLES.glob("*.py")
+                 if "def main" in p.read_text())
+"""The examples that are scripts (the others are policy plugins, with no command line)."""
+
+
+def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
+    # Bad input to an example gets what it gets from `footdrake`: one line on stderr and
+    # status 2 (DESIGN.md section 3), before anything is simulated or written.
+    assert len(SCRIPTS) >= 7, f"the example scripts were not found: {SCRIPTS}"
+    bad = {name: [("--no-such-option",)] for name in SCRIPTS}
+    bad["walk_terrain.py"] += [("--terrain", tmp_path / "missing.json"),
+                               ("--max-sim-time", -1), ("--policy", "nope")]
+    bad["decision_latency.py"] += [("--time", 0)]
+    bad["missed_footholds.py"] += [("--seeds", -1), ("--config", tmp_path / "missing.yaml")]
+    bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
+    for name, cases in bad.items():
+        for args in cases:
+            p = _run(name, *args, cwd=tmp_path)
+            assert p.returncode == 2 and p.stderr.count("\n") == 1, \
+                f"{name} {args}: one line and status 2 expected, got {p.returncode}: {p.stderr}"
+            assert p.stderr.startswith("footdrake: error: ") and "Traceback" not in p.stderr, \
+                f"{name} {args}: the commands' error format expected: {p.stderr}"
+    assert not any(tmp_path.iterdir()), "a refused example must not write anything"

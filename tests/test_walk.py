@@ -9,6 +9,17 @@ from footdrake.sim.record import RECORD_KEYS
 from footdrake.sim.walk import WalkConfig, run_walk, simulate_walk
 
 
+@pytest.mark.parametrize("field, value", [("max_sim_time", -1.0), ("max_sim_time", 0.0),
+                                          ("max_sim_time", float("nan")), ("seed", -1)])
+def test_walk_config_refuses_a_run_that_cannot_run(field, value):
+    from footdrake.errors import ConfigRangeError
+
+    with pytest.raises(ConfigRangeError, match=field):
+        WalkConfig(**{field: value})
+    assert WalkConfig(max_sim_time=1e-3, seed=0).max_sim_time == 1e-3, \
+        "any positive time and seed 0 are fine"
+
+
 def test_robot_stands_three_seconds_without_sagging():
     from pydrake.systems.analysis import Simulator
 

@@ -16,7 +16,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from threadpoolctl import threadpool_limits
 
-from footdrake.errors import check_config
+from footdrake.errors import check_config, check_ranges
 from footdrake.monitor.events import CHANNELS
 from footdrake.planning.policy import PolicyChoiceError
 from footdrake.planning.registry import is_plugin, make_policy, plugin_error, policy_label
@@ -48,6 +48,13 @@ class WalkConfig:
     """Save a Meshcat recording here as self-contained HTML."""
     progress: bool = False
     sim: SimConfig = field(default_factory=SimConfig)
+
+    def __post_init__(self):
+        # A negative time would end the walk before it starts, a negative seed fails in
+        # numpy's generator: both fail here, where the config is made.
+        check_ranges(self, {"seed": (0, None)})
+        if self.max_sim_time is not None:
+            check_ranges(self, {"max_sim_time": (0, None, "open")})
 
 
 def start_pose_from_seed(terrain: Terrain, seed: int, config: SimConfig):
