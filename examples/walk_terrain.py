@@ -11,6 +11,7 @@ self-contained HTML file: open it in any browser, offline.
 """
 
 import json
+import sys
 
 from footdrake.cli import ArgumentParser, nonneg_int, positive_float, run_script
 from footdrake.sim.walk import WalkConfig, run_walk
@@ -24,9 +25,10 @@ def main():
     p.add_argument("--max-sim-time", type=positive_float, default=None)
     p.add_argument("--html", default="walk_terrain.html")
     args = p.parse_args()
+    # A progress bar for a person watching, as `footdrake walk` shows; none in logs and pipes.
     record = run_walk(WalkConfig(terrain=args.terrain, policy=args.policy, seed=args.seed,
                                  max_sim_time=args.max_sim_time, html=args.html,
-                                 progress=True))
+                                 progress=sys.stderr.isatty()))
     print(json.dumps(record, indent=2))
     print(f"recording saved to {args.html}")
 
