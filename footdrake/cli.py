@@ -128,6 +128,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="YAML TrainConfig for the training (default: the defaults)")
     r.add_argument("--no-progress", action="store_true")
 
+    c = sub.add_parser("compare", help="paired differences of runs: two evaluations, or "
+                                       "policies against a baseline")
+    c.add_argument("runs", nargs="+", metavar="RUNS",
+                   help="evaluate --out folders or runs.json files (or walk --json records): "
+                        "two, before and after a change, or one with --baseline")
+    c.add_argument("--baseline", default=None,
+                   help="with one evaluation: pair every other policy with this one's runs")
+    c.add_argument("--by-terrain", action="store_true",
+                   help="a comparison per terrain (default: pooled over the terrains)")
+    c.add_argument("--json", default=None, help="write the comparison as JSON")
+
     b = sub.add_parser("bench", help="speed figures")
     b.add_argument("--json", default=None)
     b.add_argument("--quick", action="store_true")
@@ -153,6 +164,9 @@ def _dispatch(args) -> int:
     if args.command == "reproduce":
         from footdrake.experiment.commands import run_reproduce_command
         return run_reproduce_command(args)
+    if args.command == "compare":
+        from footdrake.experiment.commands import run_compare_command
+        return run_compare_command(args)
     if args.command == "bench":
         from footdrake.bench import run_bench_command
         return run_bench_command(args)

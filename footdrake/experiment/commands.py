@@ -8,7 +8,14 @@ from pathlib import Path
 
 from footdrake.errors import InputError
 from footdrake.experiment.evaluate import OUTPUT_FILES, TEST_TERRAINS, evaluate
-from footdrake.io import check_output_dir, config_option, first_difference, reported_as
+from footdrake.io import (
+    atomic_write_json,
+    check_output_dir,
+    check_output_file,
+    config_option,
+    first_difference,
+    reported_as,
+)
 from footdrake.sim.config import SimConfig
 
 # The paper's protocol (section IV.B-C, DESIGN.md section 4).
@@ -38,6 +45,39 @@ def run_evaluate_command(args) -> int:
     n = len(summary["rows"]) * summary["config"]["runs"]
     print(f"{n} runs; wrote {', '.join(str(out / f) for f in OUTPUT_FILES)} "
           f"and {out / 'runs'}/")
+    return 0
+
+
+def run_compare_command(args) -> int:
+    """``footdrake compare``: paired differences of two evaluations' runs, or of the
+    policies of one against ``--baseline``; printed, and written to ``--json``."""
+    from footdrake.experiment.compare import (
+        COMPARE_FORMAT,
+        compare_evaluations,
+        compare_policies,
+        format_rows,
+        load_records,
+    )
+
+    if len(args.runs) > 2:
+        raise InputError("runs", " ".join(args.runs), "give one evaluation (with --baseline) "
+                                                      "or two (before and after)")
+    if (len(args.runs) == 1) != (args.baseline is not None):
+        raise InputError("--baseline", args.baseline or "missing",
+                         "needed with one evaluation, and only then (two are compared run "
+                         "by run)")
+    check_output_file("--json", args.json)
+    records = [load_records(path) for path in args.runs]
+    if args.baseline is not None:
+        rows = compare_policies(records[0], args.baseline, args.by_terrain, args.runs[0])
+        labels = ("", "")
+    else:
+        rows = compare_evaluations(records[0], records[1], args.by_terrain, tuple(args.runs))
+        labels = ("before", "after")
+    print(format_rows(rows, *labels), end="")
+    if args.json:
+        atomic_write_json(args.json, {"format": COMPARE_FORMAT, "runs": list(args.runs),
+                                      "baseline": args.baseline, "rows": rows})
     return 0
 
 

@@ -2,7 +2,8 @@
 
 Pure functions of run records (the ``walk --json`` records of DESIGN.md section 3):
 ``summarize`` gives one row per (terrain, policy), ``tables_markdown`` the paper's tables
-2-5, ``plot_counts`` its figures 4-5, ``write_runs_csv`` the flat table of runs.  Nothing
+2-5, ``plot_counts`` its figures 4-5, ``write_runs_csv`` the flat table of runs (and
+``read_runs_csv`` reads it back).  Nothing
 here runs a simulation.
 """
 
@@ -13,6 +14,7 @@ import io
 import os
 from collections.abc import Iterable, Sequence
 
+from footdrake.errors import InputError
 from footdrake.io import atomic_write_bytes, atomic_write_text
 from footdrake.sim.record import RECORD_KEYS
 
@@ -245,6 +247,52 @@ def write_runs_csv(records: Iterable[dict], path: str | os.PathLike) -> None:
         _check_record(r, i)
         w.writerow([_csv_value(r[k]) for k in RECORD_KEYS])
     atomic_write_text(path, buf.getvalue())
+
+
+_CSV_TEXT = ("terrain", "policy")
+_CSV_INTS = ("seed", "falls", "collisions", "footholds", "failed_actions")
+_CSV_BOOLS = ("reached_goal", "success")
+
+
+def read_runs_csv(path: str | os.PathLike) -> list[dict]:
+    """The records of a runs.csv that write_runs_csv wrote (the inverse: the same values
+    and types); a file that is not one is an InputError naming it, the row and the column."""
+    src = str(path)
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            rows = list(csv.reader(f))
+    except FileNotFoundError:
+        raise InputError(src, "file", "no such file") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise InputError(src, "file", f"not a readable CSV file: {e}") from None
+    if not rows or tuple(rows[0]) != RECORD_KEYS:
+        raise InputError(src, "header", f"expected the columns {', '.join(RECORD_KEYS)}")
+    records = []
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(RECORD_KEYS):
+            raise InputError(src, f"line {line}", f"expected {len(RECORD_KEYS)} cells, got "
+                                                  f"{len(row)}")
+        record = {}
+        for key, cell in zip(RECORD_KEYS, row, strict=True):
+            try:
+                record[key] = _csv_parse(key, cell)
+            except ValueError:
+                raise InputError(src, f"line {line}.{key}", f"not a valid value: {cell!r}") \
+                    from None
+        records.append(record)
+    return records
+
+
+def _csv_parse(key: str, cell: str):
+    if key in _CSV_TEXT:
+        return cell
+    if key in _CSV_BOOLS:
+        if cell not in ("true", "false"):
+            raise ValueError(cell)
+        return cell == "true"
+    if cell == "":
+        return None
+    return int(cell) if key in _CSV_INTS else float(cell)
 
 
 def plot_counts(records: Iterable[dict], metric: str, path: str | os.PathLike) -> None:
