@@ -63,12 +63,12 @@ def load_records(path: str | os.PathLike) -> list[dict]:
     """The run records of an evaluation folder (its runs.json, or its runs.csv where that is
     all it keeps, as docs/results), of a runs.json or runs.csv file, or of one
     ``walk --json`` record; every record checked as ``evaluate`` checks its own."""
-    p = Path(path)
-    if p.is_dir():  # an evaluation's folder: its runs.json, or the runs.csv kept alone
-        p = p / "runs.json" if (p / "runs.json").exists() or not (p / "runs.csv").exists() \
-            else p / "runs.csv"
-    src = p
-    doc = read_runs_csv(p) if p.suffix == ".csv" else load_json(p)
+    src = Path(path)
+    if src.is_dir():
+        # An evaluation's folder: its runs.json, or the runs.csv where that is all it keeps.
+        csv_only = (src / "runs.csv").exists() and not (src / "runs.json").exists()
+        src = src / ("runs.csv" if csv_only else "runs.json")
+    doc = read_runs_csv(src) if src.suffix == ".csv" else load_json(src)
     records = [doc] if isinstance(doc, dict) else doc
     if not isinstance(records, list):
         raise InputError(str(src), "file", "expected a list of run records or one record")
@@ -182,8 +182,9 @@ def compare_policies(records: list[dict], baseline: str, by_terrain: bool = Fals
     return rows
 
 
-def _number(v: float, key: str) -> str:
-    return f"{v:.1f}" if key in ("success", "collisions", "footholds") else f"{v:.2f}"
+def _digits(key: str) -> int:
+    """Decimals shown: one for percentages and counts in the tens, two for the rarer ones."""
+    return 1 if key in ("success", "collisions", "footholds") else 2
 
 
 def format_rows(rows: list[dict], before_label: str, after_label: str) -> str:
@@ -204,10 +205,8 @@ def format_rows(rows: list[dict], before_label: str, after_label: str) -> str:
         for key, label, _ in METRICS:
             m = row["metrics"][key]
             se = m["standard_error"]
-            digits = 1 if key in ("success", "collisions", "footholds") else 2
-            diff = f"{m['difference']:+.{digits}f}" + (f" ± {se:.{digits}f}" if se is not None
-                                                       else "")
-            lines.append(f"  {label:24s} {_number(m['before'], key):>12s} "
-                         f"{_number(m['after'], key):>12s}   {diff}")
+            k = _digits(key)
+            diff = f"{m['difference']:+.{k}f}" + (f" ± {se:.{k}f}" if se is not None else "")
+            lines.append(f"  {label:24s} {m['before']:>12.{k}f} {m['after']:>12.{k}f}   {diff}")
         lines.append("")
     return "\n".join(lines)
