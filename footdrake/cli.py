@@ -14,6 +14,7 @@ from footdrake.errors import InputError
 from footdrake.planning.registry import PLUGIN_FORM, POLICY_NAMES
 
 _POLICY_HELP = f"{' | '.join(POLICY_NAMES)}, or your own as {PLUGIN_FORM}"
+_TRAINING_KINDS_HELP = "stairs, blocks, stepfield or bars"
 _SIM_CONFIG_HELP = ("YAML SimConfig: plant, crawl, candidates, perception, monitor, start, ... "
                     "(keys left out keep their defaults)")
 
@@ -81,6 +82,14 @@ def build_parser() -> argparse.ArgumentParser:
     te = tsub.add_parser("export", help="write a built-in terrain as a terrain file")
     te.add_argument("name")
     te.add_argument("--out", required=True)
+    tg = tsub.add_parser("generate", help="write a new random terrain of a training family "
+                                          "as a terrain file")
+    # The kinds are named here, not imported: terrain.builtin brings numpy, and every
+    # command would wait for it (tests/test_terrain.py checks that the two lists agree).
+    tg.add_argument("kind", help=f"the training family: {_TRAINING_KINDS_HELP}")
+    tg.add_argument("--seed", type=nonneg_int, default=0,
+                    help="the same seed gives the same terrain (0-2: the built-in ones)")
+    tg.add_argument("--out", required=True)
     ts = tsub.add_parser("show", help="render a terrain (and the standing robot) to HTML")
     ts.add_argument("name", help="built-in terrain name or terrain file")
     ts.add_argument("--html", required=True)

@@ -386,6 +386,30 @@ def test_cli_export_then_load_equals_builtin(tmp_path):
     assert r.returncode == 0 and load_terrain(tmp_path / "g.json") == get_builtin("train_bars_1")
 
 
+def test_cli_generate_writes_new_terrains_of_the_training_families(tmp_path):
+    # Seeds 0-2 are the built-in training terrains; any other seed is a new one, the same
+    # file every time.
+    r = _cli("terrain", "generate", "bars", "--seed", "1", "--out", str(tmp_path / "b1.json"))
+    assert r.returncode == 0, r.stderr
+    assert load_terrain(tmp_path / "b1.json") == get_builtin("train_bars_1")
+    for k in (0, 1):
+        r = _cli("terrain", "generate", "stepfield", "--seed", "17",
+                 "--out", str(tmp_path / f"s{k}.json"))
+        assert r.returncode == 0 and "train_stepfield_17" in r.stdout, r.stdout + r.stderr
+    assert (tmp_path / "s0.json").read_bytes() == (tmp_path / "s1.json").read_bytes(), \
+        "the same seed must give the same file"
+    new = load_terrain(tmp_path / "s0.json")
+    assert new.boxes != get_builtin("train_stepfield_0").boxes and max_neighbour_step(new) \
+        <= MAX_NEIGHBOUR_STEP + 1e-9, "seed 17 is a new step field, within the families' 4 cm steps"
+    for bad in (["nope"], ["bars", "--seed", "-1"]):
+        r = _cli("terrain", "generate", *bad, "--out", str(tmp_path / "x.json"))
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert not (tmp_path / "x.json").exists(), "a refused command writes nothing"
+    help_text = _cli("terrain", "generate", "--help").stdout
+    assert all(kind in help_text for kind in TRAINING_KINDS), \
+        f"the help must name every training family {TRAINING_KINDS}: {help_text}"
+
+
 def test_cli_list_has_one_line_per_builtin():
     r = _cli("terrain", "list")
     assert r.returncode == 0, r.stderr

@@ -1,4 +1,5 @@
-"""``footdrake terrain list | export NAME --out FILE | show NAME|FILE --html FILE``."""
+"""``footdrake terrain list | export NAME --out FILE | generate KIND [--seed N] --out FILE |
+show NAME|FILE --html FILE``."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from footdrake.io import atomic_write_text, check_output_file, reported_as
 from footdrake.terrain.builtin import (
     builtin_kind,
     builtin_names,
+    generate_training_terrain,
     get_builtin,
     resolve_terrain,
     terrain_summary,
@@ -28,6 +30,15 @@ def run_terrain_command(args) -> int:
         with reported_as("--out", args.out):
             save_terrain(terrain, args.out)
         print(f"wrote {args.out} ({terrain.name}, {len(terrain.boxes)} boxes)")
+        return 0
+    if args.terrain_command == "generate":
+        check_output_file("--out", args.out)
+        terrain = generate_training_terrain(args.seed, args.kind)
+        with reported_as("--out", args.out):
+            save_terrain(terrain, args.out)
+        s = terrain_summary(terrain)
+        print(f"wrote {args.out} ({terrain.name}: {len(terrain.boxes)} boxes, max height "
+              f"{s['max_height_m'] * 100:.1f} cm, max step {s['max_step_m'] * 100:.1f} cm)")
         return 0
     if args.terrain_command == "show":
         check_output_file("--html", args.html)
