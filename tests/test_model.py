@@ -1,5 +1,7 @@
 """The URDF against the paper's Table 1 and the issue's size and mass targets."""
 
+import re
+
 import numpy as np
 import pytest
 from pydrake.multibody.parsing import Parser
@@ -70,3 +72,30 @@ def test_closed_form_ik_inverts_forward_kinematics():
 def test_closed_form_ik_flags_points_out_of_reach():
     _, ok = legs_inverse_kinematics(p_BH + [0.0, 0.0, -0.20])
     assert not ok.any(), "a foot 20 cm below the hip is beyond a 13 cm leg"
+
+
+def test_model_constants_mirror_the_urdf_exactly(plant):
+    # footdrake/robot/model.py repeats the URDF's geometry for the closed-form kinematics
+    # that the planner, features and oracle use; whoever edits one (another robot, README
+    # "Another robot") must edit the other, and this is what tells them.
+    from footdrake.robot.model import BODY_NAME, FOOT_RADIUS
+
+    ctx = plant.CreateDefaultContext()
+    body = plant.GetBodyByName(BODY_NAME)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = rng.uniform(-0.5, 0.5, (4, 3))
+        q[:, 2] = np.where(np.arange(4) < 2, -1, 1) * rng.uniform(0.2, 2.0, 4)
+        for name, angle in zip(JOINT_NAMES, q.ravel(), strict=True):
+            plant.GetJointByName(name).set_angle(ctx, angle)
+        X_WB = body.EvalPoseInWorld(ctx)
+        p_BF = np.array([X_WB.inverse().multiply(
+            plant.GetFrameByName(f).CalcPoseInWorld(ctx).translation()) for f in FOOT_FRAMES])
+        np.testing.assert_allclose(
+            p_BF, leg_forward_kinematics(q) + p_BH, atol=1e-12,
+            err_msg="the URDF's foot frames are not where robot/model.py's kinematics put them")
+    # The foot spheres' radius, from the URDF's text (a bare plant has no geometry).
+    radii = re.findall(r'<collision name="\w+_foot_sphere">.*?<sphere radius="([\d.]+)"/>',
+                       urdf_path().read_text())
+    assert len(radii) == 4 and {float(r) for r in radii} == {FOOT_RADIUS}, \
+        f"robot/model.py's FOOT_RADIUS {FOOT_RADIUS} is not the URDF's foot spheres' {radii}"
