@@ -14,6 +14,7 @@ from footdrake.experiment.compare import (
     compare_policies,
     load_records,
     paired_difference,
+    run_labels,
 )
 from footdrake.experiment.summary import read_runs_csv, write_runs_csv
 
@@ -110,3 +111,14 @@ def test_compare_command_refuses_bad_input_in_one_line(tmp_path, capsys, args, f
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("footdrake: error: ") and field in err, err
     assert not (tmp_path / "out.json").exists(), "a refused comparison writes nothing"
+
+
+def test_two_evaluations_are_labelled_by_their_folders(tmp_path):
+    for d in ("old", "new"):
+        (tmp_path / d).mkdir()
+    assert run_labels(tmp_path / "old", tmp_path / "new") == ("old", "new")
+    assert run_labels(tmp_path / "old" / "runs.json", tmp_path / "new" / "runs.csv") == \
+        ("old", "new"), "a runs file stands for its folder"
+    assert run_labels(tmp_path / "a.json", tmp_path / "b.json") == ("a", "b")
+    assert run_labels(tmp_path / "old", tmp_path / "old") == ("before", "after"), \
+        "the same name twice would not tell the columns apart"

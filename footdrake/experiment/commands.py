@@ -57,6 +57,7 @@ def run_compare_command(args) -> int:
         compare_policies,
         format_rows,
         load_records,
+        run_labels,
     )
 
     if len(args.runs) > 2:
@@ -73,7 +74,7 @@ def run_compare_command(args) -> int:
         labels = ("", "")
     else:
         rows = compare_evaluations(records[0], records[1], args.by_terrain, tuple(args.runs))
-        labels = ("before", "after")
+        labels = run_labels(*args.runs)
     print(format_rows(rows, *labels), end="")
     if args.json:
         atomic_write_json(args.json, {"format": COMPARE_FORMAT, "runs": list(args.runs),

@@ -187,6 +187,20 @@ def _digits(key: str) -> int:
     return 1 if key in ("success", "collisions", "footholds") else 2
 
 
+def run_labels(before: str | os.PathLike, after: str | os.PathLike) -> tuple[str, str]:
+    """Names for two evaluations' columns: their folders' names (a runs.json or runs.csv
+    file stands for its folder, another file for its own name without the suffix), or
+    "before" and "after" where the two names are the same."""
+    def name(path) -> str:
+        p = Path(path).resolve()
+        if p.is_dir():
+            return p.name
+        return p.parent.name if p.stem == "runs" else p.stem
+
+    b, a = name(before), name(after)
+    return ("before", "after") if b == a else (b, a)
+
+
 def format_rows(rows: list[dict], before_label: str, after_label: str) -> str:
     """The rows as text: a block per row, the means before and after and the paired
     difference ± one standard error."""
