@@ -189,26 +189,12 @@ def report_input_error(e: InputError) -> int:
     return 2
 
 
-def run_script(main) -> None:
-    """A standalone script's entry point (the examples): exits with ``main()``'s status,
-    and on bad input (InputError: a terrain, model or config file, an option) with the
-    commands' one line on stderr and status 2 instead of a traceback."""
+def exit_status(run) -> int:
+    """Calls ``run()`` and returns its exit status, turning what a user may cause into the
+    commands' statuses instead of a traceback: bad input (InputError) one line on stderr
+    and 2; Ctrl-C "interrupted" and 130; a closed pipe (``... | head``) a quiet 1."""
     try:
-        status = main()
-    except InputError as e:
-        status = report_input_error(e)
-    sys.exit(status or 0)
-
-
-def main(argv=None) -> int:
-    """Entry point of the console script."""
-    args = build_parser().parse_args(argv)
-    if getattr(args, "no_progress", True) is False and not sys.stderr.isatty():
-        # Progress bars are for a person watching: logs and pipes get only the results
-        # and, on bad input, the one error line.
-        args.no_progress = True
-    try:
-        return int(_dispatch(args) or 0)
+        return int(run() or 0)
     except InputError as e:
         return report_input_error(e)
     except KeyboardInterrupt:
@@ -219,6 +205,22 @@ def main(argv=None) -> int:
         # point stdout at /dev/null so that Python's own flush at exit does not fail too.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+
+
+def run_script(main) -> None:
+    """A standalone script's entry point (the examples): exits with ``main()``'s status,
+    answering bad input, Ctrl-C and a closed pipe as the commands do (exit_status)."""
+    sys.exit(exit_status(main))
+
+
+def main(argv=None) -> int:
+    """Entry point of the console script."""
+    args = build_parser().parse_args(argv)
+    if getattr(args, "no_progress", True) is False and not sys.stderr.isatty():
+        # Progress bars are for a person watching: logs and pipes get only the results
+        # and, on bad input, the one error line.
+        args.no_progress = True
+    return exit_status(lambda: _dispatch(args))
 
 
 if __name__ == "__main__":

@@ -71,3 +71,22 @@ def test_commands_refuse_an_unwritable_output_in_one_line(run_cli, args):
     lines = [ln for ln in r.stderr.splitlines() if ln.startswith("footdrake:")]
     assert len(lines) == 1 and "not writable" in lines[0], r.stderr[-500:]
     assert "Traceback" not in r.stderr
+
+
+def test_exit_status_maps_what_a_user_causes_to_the_commands_statuses(capsys):
+    # footdrake's commands and the example scripts (cli.run_script) share this mapping.
+    from footdrake.cli import exit_status
+
+    def bad_input():
+        raise InputError("t.json", "boxes[0].size", "must be > 0")
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    assert exit_status(lambda: None) == 0 and exit_status(lambda: 3) == 3
+    assert exit_status(bad_input) == 2
+    assert capsys.readouterr().err == "footdrake: error: t.json: boxes[0].size: must be > 0\n"
+    assert exit_status(interrupted) == 130
+    assert capsys.readouterr().err == "footdrake: interrupted\n"
+    with pytest.raises(ValueError):
+        exit_status(lambda: int("x"))  # a bug stays a traceback (exit status 1)
