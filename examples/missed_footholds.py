@@ -21,7 +21,6 @@ This is how the IK's fallback was found (README, "Out of reach: the nearest pose
 whole steps froze in mid-air.
 """
 
-
 import numpy as np
 from joblib import Parallel, delayed
 

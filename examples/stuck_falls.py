@@ -11,7 +11,6 @@ docs/results/runs.csv) and splits each (terrain, policy) pair's falls into the t
 ``--jobs 2``.
 """
 
-
 from joblib import Parallel, delayed
 
 from footdrake.cli import ArgumentParser, nonneg_int, positive_float, positive_int, run_script

@@ -23,14 +23,15 @@ from footdrake.sim.record import RECORD_KEYS, record_problem
 
 COMPARE_FORMAT = "footdrake-compare/1"
 
-METRICS: tuple[tuple[str, str, float], ...] = (
-    ("success", "success [%]", 100.0),
-    ("falls", "falls per run", 1.0),
-    ("collisions", "collisions per run", 1.0),
-    ("failed_actions", "failed actions per run", 1.0),
-    ("footholds", "footholds per run", 1.0),
+METRICS: tuple[tuple[str, str, float, int], ...] = (
+    ("success", "success [%]", 100.0, 1),
+    ("falls", "falls per run", 1.0, 2),
+    ("collisions", "collisions per run", 1.0, 1),
+    ("failed_actions", "failed actions per run", 1.0, 2),
+    ("footholds", "footholds per run", 1.0, 1),
 )
-"""(record key, label, scale): success is compared in percentage points."""
+"""(record key, label, scale, decimals shown): success is compared in percentage points;
+one decimal for percentages and counts in the tens, two for the rarer events."""
 
 
 @dataclass(frozen=True)
@@ -86,10 +87,11 @@ def load_records(path: str | os.PathLike) -> list[dict]:
     return records
 
 
-def _index(records: Iterable[dict], key, source: str) -> dict:
+def _index(records: Iterable[dict], source: str) -> dict:
+    """{(terrain, policy, seed): record}; a second record of one key is bad input."""
     out = {}
     for i, r in enumerate(records):
-        k = key(r)
+        k = _key(r)
         if k in out:
             raise InputError(source, f"[{i}]", f"a second record of {_describe(k)}: pairs "
                                               "must be unique")
@@ -104,7 +106,7 @@ def _describe(k: tuple) -> str:
 def _row(terrain: str | None, policy: str, against: str, pairs: list[tuple[dict, dict]],
          unpaired: int) -> dict:
     metrics = {}
-    for key, _, scale in METRICS:
+    for key, _, scale, _ in METRICS:
         d = paired_difference([scale * float(b[key]) for b, _ in pairs],
                               [scale * float(a[key]) for _, a in pairs])
         metrics[key] = {"before": d.before, "after": d.after, "difference": d.difference,
@@ -144,7 +146,7 @@ def compare_evaluations(before: list[dict], after: list[dict], by_terrain: bool 
     """Rows pairing ``after``'s runs with ``before``'s of the same terrain, policy and seed
     (two evaluations: before and after a change), per policy or per terrain and policy.
     Each row's ``unpaired`` counts its group's runs, on either side, that found no partner."""
-    b, a = _index(before, _key, sources[0]), _index(after, _key, sources[1])
+    b, a = _index(before, sources[0]), _index(after, sources[1])
     pairs = {k: (b[k], a[k]) for k in b if k in a}
     if not pairs:
         raise InputError(sources[1], "records", f"no run shares terrain, policy and seed with "
@@ -165,7 +167,7 @@ def compare_policies(records: list[dict], baseline: str, by_terrain: bool = Fals
                                                  f"(policies: {', '.join(policies)})")
     if len(policies) < 2:
         raise InputError(source, "records", f"only runs of {baseline}: nothing to compare")
-    index = _index(records, _key, source)
+    index = _index(records, source)
     n = _count(index, by_terrain)
     rows = []
     for policy in policies:
@@ -180,11 +182,6 @@ def compare_policies(records: list[dict], baseline: str, by_terrain: bool = Fals
             base = (g[0], baseline)
             rows.append(_row(g[0], g[1], baseline, prs, n[g] + n.get(base, 0) - 2 * len(prs)))
     return rows
-
-
-def _digits(key: str) -> int:
-    """Decimals shown: one for percentages and counts in the tens, two for the rarer ones."""
-    return 1 if key in ("success", "collisions", "footholds") else 2
 
 
 def run_labels(before: str | os.PathLike, after: str | os.PathLike) -> tuple[str, str]:
@@ -216,10 +213,9 @@ def format_rows(rows: list[dict], before_label: str, after_label: str) -> str:
         extra = f", {row['unpaired']} runs without a partner left out" if row["unpaired"] else ""
         lines.append(f"{title} ({row['pairs']} pairs{extra})")
         lines.append(f"  {'':24s} {b:>12.12s} {a:>12.12s}   difference")
-        for key, label, _ in METRICS:
+        for key, label, _, k in METRICS:
             m = row["metrics"][key]
             se = m["standard_error"]
-            k = _digits(key)
             diff = f"{m['difference']:+.{k}f}" + (f" ± {se:.{k}f}" if se is not None else "")
             lines.append(f"  {label:24s} {m['before']:>12.{k}f} {m['after']:>12.{k}f}   {diff}")
         lines.append("")

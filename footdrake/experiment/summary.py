@@ -16,7 +16,7 @@ from collections.abc import Iterable, Sequence
 
 from footdrake.errors import InputError
 from footdrake.io import atomic_write_bytes, atomic_write_text
-from footdrake.sim.record import RECORD_KEYS
+from footdrake.sim.record import BOOL_KEYS, INT_KEYS, RECORD_KEYS, TEXT_KEYS
 
 # The keys of one summary row (DESIGN.md, evaluate --out, summary.json).
 ROW_KEYS = (
@@ -249,11 +249,6 @@ def write_runs_csv(records: Iterable[dict], path: str | os.PathLike) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
-_CSV_TEXT = ("terrain", "policy")
-_CSV_INTS = ("seed", "falls", "collisions", "footholds", "failed_actions")
-_CSV_BOOLS = ("reached_goal", "success")
-
-
 def read_runs_csv(path: str | os.PathLike) -> list[dict]:
     """The records of a runs.csv that write_runs_csv wrote (the inverse: the same values
     and types); a file that is not one is an InputError naming it, the row and the column."""
@@ -284,15 +279,15 @@ def read_runs_csv(path: str | os.PathLike) -> list[dict]:
 
 
 def _csv_parse(key: str, cell: str):
-    if key in _CSV_TEXT:
+    if key in TEXT_KEYS:
         return cell
-    if key in _CSV_BOOLS:
+    if key in BOOL_KEYS:
         if cell not in ("true", "false"):
             raise ValueError(cell)
         return cell == "true"
     if cell == "":
         return None
-    return int(cell) if key in _CSV_INTS else float(cell)
+    return int(cell) if key in INT_KEYS else float(cell)
 
 
 def plot_counts(records: Iterable[dict], metric: str, path: str | os.PathLike) -> None:

@@ -21,7 +21,12 @@ RECORD_KEYS = (
     "mean_speed_m_s",
 )
 
+# The keys by type (the rest are numbers): record_problem checks them, and
+# experiment.summary.read_runs_csv reads a runs.csv's cells back by them.
+TEXT_KEYS = ("terrain", "policy")
+BOOL_KEYS = ("reached_goal", "success")
 _COUNTS = ("falls", "collisions", "footholds", "failed_actions")
+INT_KEYS = ("seed",) + _COUNTS
 _TIMES = ("sim_time_s", "wall_time_s")
 
 
@@ -29,13 +34,13 @@ def record_problem(record: dict) -> tuple[str, str] | None:
     """(key, what is wrong) for the first field of a run record (all RECORD_KEYS present)
     that no walk can produce, or None: so that a resumed evaluation does not tabulate a
     damaged record file."""
-    for key in ("terrain", "policy"):
+    for key in TEXT_KEYS:
         if not isinstance(record[key], str):
             return key, f"expected a string, got {record[key]!r}"
-    for key in ("reached_goal", "success"):
+    for key in BOOL_KEYS:
         if not isinstance(record[key], bool):
             return key, f"expected true or false, got {record[key]!r}"
-    for key in ("seed",) + _COUNTS:
+    for key in INT_KEYS:
         v = record[key]
         if not is_json_int(v) or v < 0:
             return key, f"expected a non-negative integer, got {v!r}"
