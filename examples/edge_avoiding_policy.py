@@ -35,11 +35,15 @@ class EdgeAvoidingPolicy:
         # decisions only read them.
         prepare_step_edges(height_map, self.clearance, self.edge_threshold)
 
-    def choose(self, state, candidates, height_map, goal_xy) -> int:
+    def scores(self, state, candidates, height_map, goal_xy) -> np.ndarray:
+        # Optional: a recording (--html) colours the candidates by these, red to green.
         p = candidates.p_WF
         edge = step_edge_distance(height_map, p[:, :2], self.clearance, self.edge_threshold)
         nominal = np.linalg.norm(p[:, :2] - p[candidates.nominal_index, :2], axis=-1)
-        score = np.minimum(edge, self.clearance) - self.nominal_weight * nominal
+        return np.minimum(edge, self.clearance) - self.nominal_weight * nominal
+
+    def choose(self, state, candidates, height_map, goal_xy) -> int:
         if not candidates.reachable.any():
             return candidates.nominal_index
+        score = self.scores(state, candidates, height_map, goal_xy)
         return int(np.argmax(np.where(candidates.reachable, score, -np.inf)))

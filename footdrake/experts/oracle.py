@@ -597,6 +597,12 @@ class OraclePolicy:
             out[k] = full
         return out
 
+    def scores(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
+               goal_xy: np.ndarray) -> np.ndarray:
+        """Minus the search value of every candidate (evaluate), (n,): higher is better,
+        -inf where the true terrain rules a candidate out (for recordings: decision_log)."""
+        return -self.evaluate(state, candidates, goal_xy)
+
     def choose(self, state: RobotState, candidates: Candidates, height_map: HeightMap,
                goal_xy: np.ndarray) -> int:
         """The candidate of lowest search value (ties: the lowest index).

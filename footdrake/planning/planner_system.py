@@ -50,6 +50,10 @@ class FootholdPlanner(LeafSystem):
         """Every closed step's Landing (step_planner.landing, appended by next_step), in
         order: where each swing foot landed against its foothold (examples/
         missed_footholds.py reads them)."""
+        self.decisions: list | None = None
+        """Set to a list to keep every decision (decision_log.Decision: the candidates, their
+        scores and the choice) in order; None keeps none (a walk saved as a recording keeps
+        them, to draw them: sim/recording.draw_decisions)."""
         self._shank_index = [int(plant.GetBodyByName(f"{leg}_shank", model).index())
                              for leg in LEGS]
         self._body_index = int(plant.GetBodyByName(BODY_NAME, model).index())
@@ -83,7 +87,8 @@ class FootholdPlanner(LeafSystem):
         if context.get_time() < ps.plan.t_end - 1e-9:
             return
         new = next_step(ps, self.measured_feet(context), self._policy, self._problem,
-                        self.latencies, self.landings, self.measured_body(context))
+                        self.latencies, self.landings, self.measured_body(context),
+                        self.decisions)
         state.get_mutable_abstract_state(self._state_index).set_value(new)
 
     def CalcStepPlan(self, context, output):

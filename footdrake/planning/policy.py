@@ -23,7 +23,9 @@ class FootholdPolicy(Protocol):
     A policy may also define ``prepare(height_map)``: the FootholdPlanner calls it once
     when it is built, with the run's perceived map, for work that depends on the map alone
     (the learned policies' template layers).  Decisions must give the same answer with or
-    without it.
+    without it.  And it may define ``scores(state, candidates, height_map, goal_xy)``, its
+    score of every candidate, (n,), higher is better: a walk saved as a Meshcat recording
+    colours the candidates by it (planning/decision_log.py); the built-in policies have one.
     """
 
     name: str
@@ -67,8 +69,12 @@ class NominalPolicy:
 
     name = "nominal"
 
+    def scores(self, state, candidates, height_map, goal_xy) -> np.ndarray:
+        """Minus each candidate's xy distance to the nominal foothold [m] (n,)."""
+        return -np.linalg.norm(
+            candidates.p_WF[:, :2] - candidates.p_WF[candidates.nominal_index, :2], axis=-1)
+
     def choose(self, state, candidates, height_map, goal_xy) -> int:
-        d = np.linalg.norm(candidates.p_WF[:, :2] - candidates.p_WF[candidates.nominal_index, :2],
-                           axis=-1)
-        d = np.where(candidates.reachable, d, np.inf)
-        return int(np.argmin(d)) if np.isfinite(d).any() else candidates.nominal_index
+        s = np.where(candidates.reachable, self.scores(state, candidates, height_map, goal_xy),
+                     -np.inf)
+        return int(np.argmax(s)) if np.isfinite(s).any() else candidates.nominal_index

@@ -16,6 +16,7 @@ from footdrake.gait.crawl import CRAWL_ORDER, CrawlConfig, next_swing_leg
 from footdrake.gait.plan import StepPlan
 from footdrake.gait.swing import swing_apex
 from footdrake.planning.candidates import CandidateConfig, make_candidates
+from footdrake.planning.decision_log import make_decision
 from footdrake.planning.policy import FootholdPolicy, candidate_index
 from footdrake.planning.reward import swing_apex_reachable
 from footdrake.planning.transition import initial_state
@@ -345,7 +346,8 @@ def step_start_pose(plan: StepPlan, measured_body=None) -> tuple[np.ndarray, np.
 
 def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolicy,
               problem: PlanningProblem, latencies: list | None = None,
-              landings: list | None = None, measured_body=None) -> PlannerState:
+              landings: list | None = None, measured_body=None,
+              decisions: list | None = None) -> PlannerState:
     """Closes the current step and plans the next one (the FootholdPlanner's update).
 
     Args:
@@ -355,6 +357,9 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
       measured_body: (p_WB, rpy_WB), where the body is now (from the plant); the next step
         starts from it when ``problem.body_start`` is "measured" (step_start_pose).  None:
         from the pose the current plan held.
+      decisions: if given, the decision is appended as a decision_log.Decision, with the
+        policy's scores of the candidates (computed after the timed decision, and without
+        effect on it).
     """
     plan = ps.plan
     footholds, failed = ps.footholds, ps.failed_actions
@@ -388,6 +393,10 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
                         len(candidates))
     if latencies is not None:
         latencies.append(time.perf_counter() - t0)
+    if decisions is not None:
+        decisions.append(make_decision(policy, state, candidates, k, plan.t_end,
+                                       crawl.step_duration, problem.height_map,
+                                       problem.goal_xy))
     # A leg that hands its turn to another is remembered until it steps itself.
     handed_off = ps.handed_off
     if handed_off or leg != turn_of:

@@ -47,6 +47,9 @@ class WalkConfig:
     html: str | None = None
     """Save a Meshcat recording here as self-contained HTML."""
     progress: bool = False
+    keep_decisions: bool = False
+    """Keep every decision with the policy's scores of its candidates
+    (WalkOutcome.decisions); a walk saved as a recording keeps them anyway, to draw them."""
     sim: SimConfig = field(default_factory=SimConfig)
 
     def __post_init__(self):
@@ -114,6 +117,10 @@ class WalkOutcome:
     """Falls that were a stuck robot (no reachable foothold), not a tip-over."""
     landings: list = field(default_factory=list)
     """Every closed step's planning.step_planner.Landing: where each swing foot landed."""
+    decisions: list = field(default_factory=list)
+    """Every decision (planning.decision_log.Decision: candidates, scores, choice), for a
+    walk saved as a recording (WalkConfig.html) or asked to keep them
+    (WalkConfig.keep_decisions); empty otherwise."""
 
 
 def run_walk(config: WalkConfig) -> dict:
@@ -169,6 +176,8 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
         from footdrake.sim.recording import decorate_scene
         decorate_scene(meshcat, terrain)
         walk.visualizer.StartRecording(False)
+    if walk.visualizer is not None or config.keep_decisions:
+        walk.planner.decisions = []  # a recording draws them (draw_decisions)
     max_t = config.max_sim_time or default_max_sim_time(terrain, sim)
     bar = None
     if config.progress:
@@ -205,8 +214,9 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
             bar.close()  # on an error or Ctrl-C too: its line is cleared before they print
     if walk.visualizer is not None:
         walk.visualizer.StopRecording()
+        from footdrake.sim.recording import draw_decisions, save_html
+        draw_decisions(meshcat, walk.visualizer.get_mutable_recording(), walk.planner.decisions)
         walk.visualizer.PublishRecording()
-        from footdrake.sim.recording import save_html
         save_html(meshcat, config.html)
     ms = walk.monitor.get_monitor_state(walk.monitor.GetMyContextFromRoot(context))
     ps = walk.planner.get_planner_state(walk.planner.GetMyContextFromRoot(context))
@@ -231,4 +241,5 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
     return WalkOutcome(record, list(walk.planner.latencies), list(walk.ik.solver.solve_times),
                        walk.ik.failures,
                        dict(zip(CHANNELS, ms.collisions_by_channel, strict=True)),
-                       stuck_replacements, list(walk.planner.landings))
+                       stuck_replacements, list(walk.planner.landings),
+                       list(walk.planner.decisions or ()))
