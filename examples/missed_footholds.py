@@ -16,7 +16,7 @@ foot cannot be at the apex above the start, the middle and the end of its path),
 many of those missed, and how many such swings the walks with a fall had against those
 without (README, Known limitations, "Boxes higher than 4 cm").
 
-This is how the IK's fallback was found (README, "Out of reach: the nearest pose"):
+This is how the IK's fallback was found (docs/findings.md, "Out of reach: the nearest pose"):
 ``--config`` on a file holding ``ik_fallback: hold`` gives the walks before it, where
 whole steps froze in mid-air.
 """

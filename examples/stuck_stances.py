@@ -31,7 +31,7 @@ would free (some candidate reachable):
 - another leg, with all of the planner's retries, reaching a foothold (the retry of
   ``recovery_other_legs``, off by default).
 
-README (Results, "Most stuck stances are past the hip roll's reach") reports its runs with
+docs/findings.md ("Most stuck stances are past the hip roll's reach") reports its runs with
 the defaults and with `recovery_turn: 0`.
 """
 

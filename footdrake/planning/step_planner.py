@@ -234,7 +234,7 @@ def candidates_for_some_leg(feet: np.ndarray, yaw: float, leg: int, problem: Pla
     of another leg moves the body to another support triangle, and the stuck leg may reach
     again when its turn comes round (6 of the 10 stances proposed still got stuck in on
     the training terrains had another leg with a reachable foothold; in the closed loop it
-    freed few for good, README, "Another leg before giving up").  But a leg
+    freed few for good, docs/findings.md, "Another leg before giving up").  But a leg
     in ``handed_off`` (it handed its last turn to another and is stuck again) does not
     hand off again: that other leg's step did not free it, and another would go round in
     a loop (the leg before it stepping onto the same foothold, turn after turn).
