@@ -9,7 +9,7 @@ from footdrake.learning.model import default_model_path, load_model
 from footdrake.learning.policies import ValueFunctionPolicy
 from footdrake.planning.candidates import CandidateConfig
 from footdrake.planning.decision_log import Decision, policy_scores
-from footdrake.planning.policy import NominalPolicy
+from footdrake.planning.policy import NominalPolicy, PolicyChoiceError
 from footdrake.planning.step_planner import (
     PlannerState,
     PlanningProblem,
@@ -86,8 +86,10 @@ def test_policy_scores_are_none_without_a_scores_method_and_nan_where_ruled_out(
     got = policy_scores(_Fixed(v), s, c, problem.height_map, problem.goal_xy)
     assert np.isnan(got[3]) and np.array_equal(np.delete(got, 3), np.delete(v, 3)), \
         "a ruled-out (infinite) score must become nan, the others stay"
-    with pytest.raises(ValueError, match="returned 2 values"):
+    with pytest.raises(PolicyChoiceError, match=r"scores\(\) returned 2 values; expected"):
         policy_scores(_Fixed(np.zeros(2)), s, c, problem.height_map, problem.goal_xy)
+    with pytest.raises(PolicyChoiceError, match=r"returned str; expected \d+ numbers"):
+        policy_scores(_Fixed("best"), s, c, problem.height_map, problem.goal_xy)
 
 
 @pytest.mark.parametrize("make_policy", [

@@ -75,6 +75,15 @@ COUNTING = textwrap.dedent('''
 
     def numpy_index():
         return Returning(np.int64(0))
+
+
+    class ShortScores(Returning):
+        def scores(self, state, candidates, height_map, goal_xy):
+            return [0.0, 1.0]
+
+
+    def short_scores():
+        return ShortScores(0)
 ''')
 
 
@@ -194,6 +203,20 @@ def test_cli_reports_a_bad_choice_in_exactly_one_line(run_cli, plugin_file):
         f"footdrake: error: {plugin_file}: minus_one: choose(): returned -1; a candidate "
         "index is an integer in 0-134"], repr(p.stderr[-2000:])
     assert p.stdout == "", "no record is printed for a run that failed"
+
+
+@pytest.mark.integration
+def test_cli_reports_bad_scores_of_a_recorded_walk_in_one_line(run_cli, plugin_file, tmp_path):
+    # A recording colours the candidates by the policy's scores(): two numbers for 135
+    # candidates is the plugin's broken contract, said in one line, with no file left.
+    html = tmp_path / "w.html"
+    p = run_cli("walk", "--terrain", "flat", "--policy", f"{plugin_file}:short_scores",
+                "--max-sim-time", "1", "--html", html)
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert p.stderr.splitlines() == [
+        f"footdrake: error: {plugin_file}: short_scores: scores(): returned 2 values; "
+        "expected 135, one per candidate"], repr(p.stderr[-2000:])
+    assert not html.exists(), "no recording is left behind by a run that failed"
 
 
 @pytest.mark.integration

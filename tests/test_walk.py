@@ -70,7 +70,7 @@ def test_walk_cli_writes_json_and_self_contained_html(run_cli, tmp_path):
     p = run_cli("walk", "--terrain", "flat", "--policy", "nominal", "--max-sim-time", "1.5",
                 "--json", j, "--html", h, "--no-progress")
     assert p.returncode == 0, p.stderr
-    assert "note" not in p.stderr, f"a clean walk printed a note: {p.stderr}"
+    assert p.stderr == "", f"a clean walk must print nothing on stderr: {p.stderr!r}"
     r = json.loads(j.read_text())
     assert set(r) == set(RECORD_KEYS)
     html = h.read_text()

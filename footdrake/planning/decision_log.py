@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footdrake.planning.candidates import Candidates
+from footdrake.planning.policy import PolicyChoiceError
 from footdrake.planning.state import RobotState
 from footdrake.terrain.heightmap import HeightMap
 
@@ -53,14 +54,21 @@ def policy_scores(policy, state: RobotState, candidates: Candidates, height_map:
     the policy has no ``scores(state, candidates, height_map, goal_xy)`` method (the
     learned policies' eq. 4 and eq. 6 scores, the oracle's negated search value and the
     nominal policy's negated distance to the nominal foothold all have one).  Infinite
-    scores (a candidate the policy rules out) become nan."""
+    scores (a candidate the policy rules out) become nan; anything but one number per
+    candidate is a PolicyChoiceError (for a plugin, one line naming it)."""
     scores = getattr(policy, "scores", None)
     if scores is None:
         return None
-    s = np.array(scores(state, candidates, height_map, goal_xy), dtype=float).reshape(-1)
-    if s.shape != (len(candidates),):
-        raise ValueError(f"{getattr(policy, 'name', type(policy).__name__)}: scores() "
-                         f"returned {s.size} values for {len(candidates)} candidates")
+    n = len(candidates)
+    got = scores(state, candidates, height_map, goal_xy)
+    try:
+        s = np.array(got, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise PolicyChoiceError(f"returned {type(got).__name__}; expected {n} numbers, one "
+                                "per candidate", "scores") from None
+    if s.shape != (n,):
+        raise PolicyChoiceError(f"returned {s.size} values; expected {n}, one per candidate",
+                                "scores")
     s[~np.isfinite(s)] = np.nan
     return s
 

@@ -37,16 +37,18 @@ class FootholdPolicy(Protocol):
 
 
 class PolicyChoiceError(ValueError):
-    """A policy's ``choose`` returned something that is not the index of a candidate;
-    ``what`` says what it returned and what was expected."""
+    """A policy's ``choose`` returned something that is not the index of a candidate (or
+    its ``scores``, ``method``, something that is not one score per candidate); ``what``
+    says what it returned and what was expected."""
 
-    def __init__(self, what: str):
-        super().__init__(f"choose() {what}")
+    def __init__(self, what: str, method: str = "choose"):
+        super().__init__(f"{method}() {what}")
         self.what = what
+        self.method = method
 
     def __reduce__(self):
-        # Rebuilt from ``what``: an evaluation's worker process hands the error back.
-        return type(self), (self.what,)
+        # Rebuilt from its arguments: an evaluation's worker process hands the error back.
+        return type(self), (self.what, self.method)
 
 
 def candidate_index(choice, n_candidates: int) -> int:

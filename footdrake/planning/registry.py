@@ -54,12 +54,12 @@ def _split(spec: str, option: str) -> tuple[str, str]:
     return where, attr
 
 
-def plugin_error(spec: str, what: str) -> InputError:
-    """The InputError for plugin ``spec``'s broken contract, ``what`` its choose() did
-    (planning/policy.PolicyChoiceError): it names the plugin's file or module and its
-    factory."""
+def plugin_error(spec: str, what: str, method: str = "choose") -> InputError:
+    """The InputError for plugin ``spec``'s broken contract, ``what`` its ``method``
+    (choose or scores) did (planning/policy.PolicyChoiceError): it names the plugin's file
+    or module and its factory."""
     where, attr = _split(spec, "--policy")
-    return InputError(where, f"{attr}: choose()", what)
+    return InputError(where, f"{attr}: {method}()", what)
 
 
 def plugin_source(spec: str, option: str = "--policy") -> Path | None:

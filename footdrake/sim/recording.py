@@ -9,12 +9,22 @@ from footdrake.terrain.terrain import Terrain
 
 
 def new_meshcat():
-    """A headless Meshcat server on any free port."""
+    """A headless Meshcat server on any free port, started quietly: it only builds the
+    recording's HTML, so Drake's "Meshcat listening for connections" line (its logger
+    "drake", at INFO) would only clutter stderr, which carries a command's errors."""
+    import logging
+
     from pydrake.geometry import Meshcat, MeshcatParams
 
     params = MeshcatParams()
     params.port = 0
-    return Meshcat(params)
+    log = logging.getLogger("drake")
+    level = log.level
+    log.setLevel(max(level, logging.WARNING))
+    try:
+        return Meshcat(params)
+    finally:
+        log.setLevel(level)
 
 
 def decorate_scene(meshcat, terrain: Terrain) -> None:

@@ -142,8 +142,9 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
         except PolicyChoiceError as e:
             if not is_plugin(config.policy):
                 raise  # a built-in policy broke the contract: an internal failure
-            # A plugin's choose() returned no candidate index: one line naming the plugin.
-            raise plugin_error(config.policy, e.what) from None
+            # A plugin's choose() returned no candidate index (or its scores() no score per
+            # candidate): one line naming the plugin.
+            raise plugin_error(config.policy, e.what, e.method) from None
 
 
 def one_blas_thread():
