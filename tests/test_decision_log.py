@@ -19,6 +19,7 @@ from footdrake.planning.step_planner import (
 from footdrake.sim.recording import (
     UNREACHABLE_RGB,
     UNSCORED_RGB,
+    decision_frames,
     decision_path,
     draw_decisions,
     score_colors,
@@ -115,6 +116,19 @@ def test_the_log_records_the_choice_as_the_argmax_of_its_scores_and_changes_noth
     best = np.nanmax(np.where(d.reachable, d.scores, np.nan))
     assert d.scores[d.chosen] == pytest.approx(best, abs=1e-12), \
         "the chosen candidate must have the highest score among the reachable ones"
+
+
+def test_each_decision_shows_while_its_step_lasts_until_the_next_one():
+    p = np.zeros((1, 3))
+    steps = [Decision(0.3, 0.44, 2, p, np.ones(1, bool), 0),
+             Decision(0.5, 0.44, 0, p, np.ones(1, bool), 0),   # after a re-placement
+             Decision(2.0, 0.44, 3, p, np.ones(1, bool), 0)]
+    frames = decision_frames(steps, lambda t: int(round(100 * t)))
+    assert frames == [(30, 50), (50, 94), (200, 244)], \
+        "a step cut short by the next decision must hide when that one shows"
+    assert decision_frames([Decision(0.0, 0.001, 0, p, np.ones(1, bool), 0)],
+                           lambda t: int(round(100 * t))) == [(1, 2)], \
+        "frame 0 hides every decision, and each shows for at least one frame"
 
 
 def test_draw_decisions_adds_each_step_to_the_scene():

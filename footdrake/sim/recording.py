@@ -87,6 +87,19 @@ def decision_path(i: int) -> str:
     return f"/footdrake/decisions/{i:03d}"
 
 
+def decision_frames(decisions: list, frame) -> list[tuple[int, int]]:
+    """(shown, hidden) animation frames of each decision: from its step's start until its
+    step ends or the next decision's step starts, whichever comes first (a fall's
+    re-placement cuts a step short), at least one frame, and never frame 0, where every
+    decision starts hidden.  ``frame`` maps a time [s] to a frame (MeshcatAnimation.frame)."""
+    out = []
+    for i, d in enumerate(decisions):
+        shown = max(frame(d.t_start), 1)
+        end = d.t_end if i + 1 == len(decisions) else min(d.t_end, decisions[i + 1].t_start)
+        out.append((shown, max(frame(end), shown + 1)))
+    return out
+
+
 def draw_decisions(meshcat, animation, decisions: list) -> None:
     """Draws each decision (planning/decision_log.Decision) into ``meshcat`` and makes
     ``animation`` (a recording) show it while its step lasts: the candidates as points
@@ -99,6 +112,7 @@ def draw_decisions(meshcat, animation, decisions: list) -> None:
 
     from footdrake.robot.model import FOOT_RADIUS
 
+    frames = decision_frames(decisions, animation.frame)
     for i, d in enumerate(decisions):
         path = decision_path(i)
         cloud = PointCloud(len(d.p_WF), Fields(BaseField.kXYZs | BaseField.kRGBs))
@@ -110,8 +124,7 @@ def draw_decisions(meshcat, animation, decisions: list) -> None:
                              RigidTransform(np.asarray(d.p_WF[d.chosen], float)
                                             + [0.0, 0.0, FOOT_RADIUS]))
         meshcat.SetProperty(path, "visible", False)
-        shown = max(animation.frame(d.t_start), 1)
-        hidden = max(animation.frame(d.t_end), shown + 1)
+        shown, hidden = frames[i]
         animation.SetProperty(0, path, "visible", False)
         animation.SetProperty(shown, path, "visible", True)
         animation.SetProperty(hidden, path, "visible", False)
