@@ -10,6 +10,7 @@ import argparse
 import os
 import sys
 
+from footdrake import __version__
 from footdrake.errors import InputError
 from footdrake.planning.registry import PLUGIN_FORM, POLICY_NAMES
 
@@ -61,6 +62,7 @@ def positive_int(text: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="footdrake", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"footdrake {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
 
     w = sub.add_parser("walk", help="walk one terrain with one policy in simulation")

@@ -90,3 +90,15 @@ def test_exit_status_maps_what_a_user_causes_to_the_commands_statuses(capsys):
     assert capsys.readouterr().err == "footdrake: interrupted\n"
     with pytest.raises(ValueError):
         exit_status(lambda: int("x"))  # a bug stays a traceback (exit status 1)
+
+
+def test_version_is_the_package_version(run_cli):
+    import footdrake
+
+    p = run_cli("--version")
+    assert p.returncode == 0 and p.stdout.strip() == f"footdrake {footdrake.__version__}", \
+        (p.returncode, p.stdout, p.stderr)
+    from importlib.metadata import version
+
+    assert version("footdrake") == footdrake.__version__, \
+        "pyproject.toml must read the version from footdrake.__version__"
