@@ -70,7 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--policy", default="proposed", help=_POLICY_HELP)
     w.add_argument("--model", default=None, help="model file (default: the bundled model)")
     w.add_argument("--seed", type=nonneg_int, default=0)
-    w.add_argument("--html", default=None, help="save a Meshcat recording as self-contained HTML")
+    w.add_argument("--html", default=None,
+                   help="save a Meshcat recording (with each decision's candidates, coloured "
+                   "by the policy's scores) as self-contained HTML")
     w.add_argument("--json", default=None, help="write the run's metrics as JSON")
     w.add_argument("--max-sim-time", type=positive_float, default=None,
                    help="simulated seconds before giving up (default: from the terrain length)")

@@ -314,6 +314,7 @@ def test_evaluate_resumes_and_refuses_other_config(tmp_path, fake_sim):
 def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path, fake_sim):
     from dataclasses import asdict, replace
 
+    from footdrake.planning.heading import AvoidConfig
     from footdrake.sim.config import SimConfig
 
     sim = SimConfig(crawl=replace(SimConfig().crawl, stride=0.1))
@@ -326,8 +327,9 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
         _eval(out)
     # Records written before the SimConfig was recorded were made with the defaults of
     # their day: without the lower body of recovery_body_drop, the turns of recovery_turn,
-    # the stance's heading of recovery_stance_heading, ik_fallback's nearest pose and
-    # body_start's measured pose, whose defaults came later.
+    # the stance's heading of recovery_stance_heading, ik_fallback's nearest pose,
+    # body_start's measured pose and avoid's heading around high steps, whose defaults
+    # came later.
     out2 = tmp_path / "out2"
     _eval(out2)
 
@@ -341,7 +343,7 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     fake_sim.clear()
     _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
                               recovery_stance_heading=False, ik_fallback="hold",
-                              body_start="planned"))
+                              body_start="planned", avoid=AvoidConfig(step_height=0.0)))
     assert fake_sim == [], "an old record without 'sim' counts as made with the defaults"
     for other in (sim, SimConfig()):
         with pytest.raises(InputError, match="config.sim"):

@@ -7,6 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
+from footdrake.planning.heading import prepare_heading
 from footdrake.planning.policy import FootholdPolicy
 from footdrake.planning.step_planner import PlannerState, PlanningProblem, next_step
 from footdrake.robot.model import BODY_NAME, FOOT_RADIUS, LEGS, SHANK_LENGTH
@@ -45,6 +46,7 @@ class FootholdPlanner(LeafSystem):
         prepare = getattr(policy, "prepare", None)
         if prepare is not None:
             prepare(problem.height_map)
+        prepare_heading(problem.height_map, problem.goal_xy, problem.avoid)
         self.latencies: list[float] = []
         self.landings: list = []
         """Every closed step's Landing (step_planner.landing, appended by next_step), in

@@ -17,6 +17,7 @@ from footdrake.gait.plan import StepPlan
 from footdrake.gait.swing import swing_apex
 from footdrake.planning.candidates import CandidateConfig, make_candidates
 from footdrake.planning.decision_log import make_decision
+from footdrake.planning.heading import AvoidConfig, avoiding_heading
 from footdrake.planning.policy import FootholdPolicy, candidate_index
 from footdrake.planning.reward import swing_apex_reachable
 from footdrake.planning.transition import initial_state
@@ -132,6 +133,9 @@ class PlanningProblem:
     body_start: str = "measured"
     """SimConfig.body_start: whether a step starts from the body pose the plant measures
     or from the one the previous step planned (step_start_pose)."""
+    avoid: AvoidConfig | None = None
+    """SimConfig.avoid: heading around steps too high to climb (planning/heading.py);
+    None heads for the goal always."""
 
     @staticmethod
     def for_walk(config, height_map: HeightMap, goal_xy) -> PlanningProblem:
@@ -144,7 +148,7 @@ class PlanningProblem:
                                recovery_turn=config.recovery_turn,
                                recovery_other_legs=config.recovery_other_legs,
                                recovery_stance_heading=config.recovery_stance_heading,
-                               body_start=config.body_start)
+                               body_start=config.body_start, avoid=config.avoid)
 
 
 def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
@@ -159,7 +163,12 @@ def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: flo
 def heading_toward(goal_xy, p_xy, yaw_now: float, max_change: float) -> float:
     """Yaw toward the goal, changed by at most ``max_change`` from ``yaw_now``."""
     d = np.asarray(goal_xy, float) - np.asarray(p_xy, float)[:2]
-    delta = angle_difference(np.arctan2(d[1], d[0]), yaw_now)
+    return turned_toward(np.arctan2(d[1], d[0]), yaw_now, max_change)
+
+
+def turned_toward(heading: float, yaw_now: float, max_change: float) -> float:
+    """Yaw toward ``heading``, changed by at most ``max_change`` from ``yaw_now``."""
+    delta = angle_difference(heading, yaw_now)
     return float(yaw_now + np.clip(delta, -max_change, max_change))
 
 
@@ -378,8 +387,13 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     crawl = problem.crawl
     p_WB_start, rpy_start = step_start_pose(
         plan, measured_body if problem.body_start == "measured" else None)
-    yaw = heading_toward(problem.goal_xy, feet[:, :2].mean(0), rpy_start[2],
-                         problem.max_yaw_rate)
+    centroid = feet[:, :2].mean(0)
+    detour = avoiding_heading(problem.height_map, problem.goal_xy, centroid, rpy_start[2],
+                              problem.avoid)
+    if detour is None:
+        yaw = heading_toward(problem.goal_xy, centroid, rpy_start[2], problem.max_yaw_rate)
+    else:
+        yaw = turned_toward(detour, rpy_start[2], problem.max_yaw_rate)
     t0 = time.perf_counter()
     state, candidates = candidates_for_some_leg(feet, yaw, leg, problem, ps.handed_off)
     turn_of, leg = leg, state.swing_leg  # whose turn it was; who swings

@@ -1,12 +1,14 @@
 """Typed configuration of a walk (loadable with pydrake.common.yaml.yaml_load_typed)."""
 
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from footdrake.errors import check_choice, check_ranges
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
+from footdrake.planning.heading import AvoidConfig
 from footdrake.planning.step_planner import BODY_STARTS, RECOVERY_BODY_DROP, RECOVERY_TURN
 from footdrake.terrain.heightmap import PerceptionConfig
 
@@ -62,6 +64,12 @@ class SimConfig:
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     start: StartConfig = field(default_factory=StartConfig)
+    avoid: AvoidConfig = field(default_factory=AvoidConfig)
+    """Heading around steps too high to climb, beyond the paper (planning/heading.py):
+    where the perceived map shows a step higher than 5 cm in the way to the goal, the
+    robot heads down the shortest way around it.  ``avoid: {step_height: 0}`` turns it off
+    (as walks were before 2026-12-17's evening).  On terrains whose steps are all lower,
+    the built-in ones included, walks are the same with it as without."""
     ik_period: float = 0.04
     """IK knot spacing [s]: every ik_period the IK solves for the gait's targets one period
     ahead and the joint targets are interpolated toward them.  The crawl's default phase
@@ -135,10 +143,11 @@ class SimConfig:
     MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0,
                               "recovery_turn": 0.0, "recovery_other_legs": False,
                               "recovery_stance_heading": False, "ik_fallback": "hold",
-                              "body_start": "planned"}
+                              "body_start": "planned",
+                              "avoid": {**dataclasses.asdict(AvoidConfig()), "step_height": 0.0}}
     """What a run record that lacks one of these settings was made with: the behaviour
     before the setting existed, which is not (recovery_body_drop, recovery_turn,
-    recovery_stance_heading, ik_fallback, body_start) or need not stay
+    recovery_stance_heading, ik_fallback, body_start, avoid) or need not stay
     (recovery_spacing_scale, recovery_other_legs) its default (experiment/evaluate.py
     reads it)."""
 
