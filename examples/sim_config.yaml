@@ -39,8 +39,8 @@ start:                      # how a run's seed perturbs the start pose
   yaw_jitter_deg: 3.0
 avoid:                      # heading around steps too high to climb (planning/heading.py)
   step_height: 0.05         # a jump higher than this on the perceived map blocks the way (0: off)
-  lookahead: 0.5            # how far ahead the way toward the goal must be clear
-  half_width: 0.16          # half the width of the corridor the robot sweeps
+  lookahead: 0.3            # how far ahead the headings are compared
+  half_width: 0.16          # how far the body centre keeps from such a step
   max_offset: 1.0           # the farthest from the goal's direction it heads [rad]
   offset_step: 0.1          # the spacing of the headings tried [rad]
 ik_period: 0.04             # IK knot spacing
