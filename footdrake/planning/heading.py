@@ -13,7 +13,9 @@ way.  Where the goal's own direction is as good, or no way to the goal is left, 
 heading is the goal's, exactly as without avoidance: on terrains whose steps are all
 lower than ``step_height`` nothing changes, bit for bit.  (A first version turned only
 when a step lay in the corridor ahead, toward the nearest clear direction; it led robots
-into dead ends between boxes near the goal.)
+into dead ends between boxes near the goal.)  The oracle's own lookahead
+(experts/oracle.py) still rolls its search out toward the goal; only the walk's heading
+goes around.
 
 A step is too high where two neighbouring cells of the perceived map, median-filtered over
 3 x 3 cells, differ by more than ``step_height``.  The filter keeps the perception noise
