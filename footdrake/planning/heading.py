@@ -34,6 +34,11 @@ from footdrake.errors import check_ranges
 from footdrake.terrain.heightmap import HeightMap
 
 
+def angle_difference(a: float, b: float) -> float:
+    """a - b wrapped to [-pi, pi) [rad] (the planner's turns: planning/step_planner.py)."""
+    return float((a - b + np.pi) % (2 * np.pi) - np.pi)
+
+
 @dataclass
 class AvoidConfig:
     """Heading around steps too high to climb (SimConfig.avoid)."""
@@ -92,6 +97,14 @@ def distance_to_goal(height_map: HeightMap, goal_xy: np.ndarray,
     neighbouring cells (8-connected); inf where no such way is, and everywhere when the
     goal itself is that close to a blocked cell.  Computed once per map, goal and
     setting (Dijkstra's algorithm, scipy.sparse.csgraph)."""
+    return _distance_layer(height_map, goal_xy, config)[1:-1, 1:-1]
+
+
+def _distance_layer(height_map: HeightMap, goal_xy: np.ndarray,
+                    config: AvoidConfig) -> np.ndarray:
+    """distance_to_goal inside a ring of inf, the padded grid's shape: read through
+    HeightMap.padded_index, as the map's other layers are, so that a point off the map
+    finds no way."""
     goal = (float(goal_xy[0]), float(goal_xy[1]))
 
     def build(hm: HeightMap) -> np.ndarray:
@@ -116,12 +129,11 @@ def distance_to_goal(height_map: HeightMap, goal_xy: np.ndarray,
         graph = sparse.csr_matrix((np.concatenate(weights),
                                    (np.concatenate(rows), np.concatenate(cols))),
                                   shape=(ny * nx, ny * nx))
+        d = np.full((ny + 2, nx + 2), np.inf)
         gx, gy = hm.cell_index(np.array([goal])).astype(int)[0]
-        if not (0 <= gx < nx and 0 <= gy < ny and free[gy, gx]):
-            d = np.full((ny, nx), np.inf)
-        else:
-            d = dijkstra(graph, directed=False, indices=[int(index[gy, gx])],
-                         min_only=True).reshape(ny, nx)
+        if 0 <= gx < nx and 0 <= gy < ny and free[gy, gx]:
+            d[1:-1, 1:-1] = dijkstra(graph, directed=False, indices=[int(index[gy, gx])],
+                                     min_only=True).reshape(ny, nx)
         d.setflags(write=False)
         return d
 
@@ -157,20 +169,17 @@ def avoiding_heading(height_map: HeightMap, goal_xy: np.ndarray, p_xy: np.ndarra
         return None
     if not blocked_cells(height_map, config.step_height).any():
         return None
-    dist = distance_to_goal(height_map, goal_xy, config)
     p = np.asarray(p_xy, float)[:2]
     d = np.asarray(goal_xy, float) - p
     goal = math.atan2(d[1], d[0])
-    side = 1.0 if (yaw_now - goal + math.pi) % (2 * math.pi) - math.pi >= 0 else -1.0
+    side = 1.0 if angle_difference(yaw_now, goal) >= 0 else -1.0
     n = int(config.max_offset / config.offset_step + 1e-9)
     headings = np.array([goal] + [goal + sign * k * config.offset_step
                                   for k in range(1, n + 1) for sign in (side, -side)])
     ahead = p + config.lookahead * np.stack([np.cos(headings), np.sin(headings)], -1)
-    ix, iy = height_map.cell_index(ahead).astype(int).T
-    ny, nx = dist.shape
-    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-    score = np.full(len(headings), np.inf)
-    score[inside] = dist[iy[inside], ix[inside]]
+    ix, iy = height_map.cell_index(ahead).T
+    score = _distance_layer(height_map, goal_xy, config).ravel()[
+        height_map.padded_index(ix, iy)]
     best = int(np.argmin(score))  # the first of equal scores: the smaller offset
     if not np.isfinite(score[best]) or score[0] <= score[best] + height_map.resolution:
         return None

@@ -17,7 +17,7 @@ from footdrake.gait.plan import StepPlan
 from footdrake.gait.swing import swing_apex
 from footdrake.planning.candidates import CandidateConfig, make_candidates
 from footdrake.planning.decision_log import make_decision
-from footdrake.planning.heading import AvoidConfig, avoiding_heading
+from footdrake.planning.heading import AvoidConfig, angle_difference, avoiding_heading
 from footdrake.planning.policy import FootholdPolicy, candidate_index
 from footdrake.planning.reward import swing_apex_reachable
 from footdrake.planning.transition import initial_state
@@ -311,11 +311,6 @@ def stance_heading(feet: np.ndarray) -> float:
     to that of its front feet (LF, RF), feet (4, 3)."""
     d = (feet[0, :2] + feet[1, :2]) - (feet[2, :2] + feet[3, :2])
     return float(np.arctan2(d[1], d[0]))
-
-
-def angle_difference(a: float, b: float) -> float:
-    """a - b wrapped to [-pi, pi) [rad]."""
-    return float((a - b + np.pi) % (2 * np.pi) - np.pi)
 
 
 def body_drop_crawls(problem: PlanningProblem) -> list[CrawlConfig]:
