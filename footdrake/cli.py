@@ -16,6 +16,7 @@ from footdrake.planning.registry import PLUGIN_FORM, POLICY_NAMES
 
 _POLICY_HELP = f"{' | '.join(POLICY_NAMES)}, or your own as {PLUGIN_FORM}"
 _TRAINING_KINDS_HELP = "stairs, blocks, stepfield or bars"
+_FAMILY_KINDS_HELP = "mesa, stairs, stepfield, rocks, gaps or stones"
 _SIM_CONFIG_HELP = ("YAML SimConfig: plant, crawl, candidates, perception, monitor, start, ... "
                     "(keys left out keep their defaults)")
 
@@ -86,13 +87,17 @@ def build_parser() -> argparse.ArgumentParser:
     te = tsub.add_parser("export", help="write a built-in terrain as a terrain file")
     te.add_argument("name")
     te.add_argument("--out", required=True)
-    tg = tsub.add_parser("generate", help="write a new random terrain of a training family "
-                                          "as a terrain file")
+    tg = tsub.add_parser("generate", help="write a new random terrain as a terrain file: of a "
+                                          "training family, or of a kind with a height knob")
     # The kinds are named here, not imported: terrain.builtin brings numpy, and every
-    # command would wait for it (tests/test_terrain.py checks that the two lists agree).
-    tg.add_argument("kind", help=f"the training family: {_TRAINING_KINDS_HELP}")
+    # command would wait for it (tests/test_terrain.py checks that the lists agree).
+    tg.add_argument("kind", help=f"with --height: {_FAMILY_KINDS_HELP}; without: the training "
+                                 f"family {_TRAINING_KINDS_HELP}")
+    tg.add_argument("--height", type=positive_float, default=None,
+                    help="obstacle height [m] (the highest box top), up to the leg's 0.13")
     tg.add_argument("--seed", type=nonneg_int, default=0,
-                    help="the same seed gives the same terrain (0-2: the built-in ones)")
+                    help="the same seed gives the same terrain (training families: 0-2 are "
+                         "the built-in ones)")
     tg.add_argument("--out", required=True)
     ts = tsub.add_parser("show", help="render a terrain (and the standing robot) to HTML")
     ts.add_argument("name", help="built-in terrain name or terrain file")
@@ -152,6 +157,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a comparison per terrain (default: pooled over the terrains)")
     c.add_argument("--json", default=None, help="write the comparison as JSON")
 
+    la = sub.add_parser("ladder", help="success against obstacle height: policies x kinds x "
+                                       "heights x runs on generated terrains")
+    la.add_argument("--policies", nargs="+",
+                    default=["proposed", "lee2006", "ranking", "nominal", "expert"],
+                    help=_POLICY_HELP)
+    la.add_argument("--kinds", nargs="+", default=None,
+                    help=f"terrain kinds (default: all): {_FAMILY_KINDS_HELP}")
+    la.add_argument("--heights", nargs="+", type=positive_float,
+                    default=[0.02, 0.04, 0.06, 0.08, 0.10],
+                    help="obstacle heights [m] (default: 0.02 0.04 0.06 0.08 0.10)")
+    la.add_argument("--runs", type=positive_int, default=10,
+                    help="runs per policy, kind and height; run k walks its own terrain")
+    la.add_argument("--seed", type=nonneg_int, default=0,
+                    help="run k walks the terrain of seed 1000 + SEED + k with seed SEED + k")
+    la.add_argument("--jobs", type=positive_int, default=1)
+    la.add_argument("--model", default=None)
+    la.add_argument("--max-sim-time", type=positive_float, default=None)
+    la.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
+    la.add_argument("--out", required=True)
+    la.add_argument("--no-progress", action="store_true")
+
     b = sub.add_parser("bench", help="speed figures")
     b.add_argument("--json", default=None)
     b.add_argument("--quick", action="store_true")
@@ -180,6 +206,9 @@ def _dispatch(args) -> int:
     if args.command == "compare":
         from footdrake.experiment.commands import run_compare_command
         return run_compare_command(args)
+    if args.command == "ladder":
+        from footdrake.experiment.commands import run_ladder_command
+        return run_ladder_command(args)
     if args.command == "bench":
         from footdrake.bench import run_bench_command
         return run_bench_command(args)

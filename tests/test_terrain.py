@@ -17,6 +17,7 @@ from footdrake.errors import InputError
 from footdrake.terrain.builtin import (
     MAX_NEIGHBOUR_STEP,
     TEST_NAMES,
+    TRAINING_FAMILY_TERRAINS,
     TRAINING_KINDS,
     builtin_names,
     generate_training_terrain,
@@ -25,6 +26,7 @@ from footdrake.terrain.builtin import (
     resolve_terrain,
     training_terrain_names,
 )
+from footdrake.terrain.families import FAMILY_KINDS
 from footdrake.terrain.io import (
     EXTRAS_HEIGHTMAP,
     heightmap_to_boxes,
@@ -258,8 +260,9 @@ def test_missing_file_is_an_input_error(tmp_path):
 def test_builtin_names_resolve_and_are_unique():
     names = builtin_names()
     assert len(set(names)) == len(names)
-    assert names[:5] == ["flat", "terrain1", "terrain2", "terrain3", "terrain4"]
-    assert 8 <= len(training_terrain_names()) <= 12
+    assert names[:9] == ["flat", "terrain1", "terrain2", "terrain3", "terrain4",
+                         "rough1", "rough2", "rough3", "rough4"]
+    assert len(training_terrain_names()) == 12 + len(TRAINING_FAMILY_TERRAINS)
     assert set(training_terrain_names()) <= set(names)
     for n in names:
         t = resolve_terrain(n)
@@ -270,7 +273,13 @@ def test_builtin_names_resolve_and_are_unique():
     assert get_builtin("flat").boxes == () and get_builtin("flat").goal == (2.0, 0.0)
 
 
-@pytest.mark.parametrize("name", builtin_names())
+# The step-like built-ins: flat, the paper's four and the training families up to 6 cm (the
+# rough set and the height-knob families are checked in tests/test_families.py).
+STEP_LIKE = [n for n in builtin_names()
+             if n == "flat" or n in TEST_NAMES or re.match(r"^train_[a-z]+_\d+$", n)]
+
+
+@pytest.mark.parametrize("name", STEP_LIKE)
 def test_builtin_terrains_are_walkable_layouts(name):
     t = get_builtin(name)
     assert t.start == (0.0, 0.0) and t.length == pytest.approx(2.0, abs=0.1)
@@ -315,7 +324,7 @@ def test_training_heights_cover_the_test_range():
     tops = [max(b.top for b in get_builtin(n).boxes) for n in training_terrain_names()]
     assert max(tops) >= 0.055 and min(tops) <= 0.035, tops
     kinds = {n.split("_")[1] for n in training_terrain_names()}
-    assert kinds == set(TRAINING_KINDS)
+    assert kinds == set(TRAINING_KINDS) | set(FAMILY_KINDS)
 
 
 @pytest.mark.parametrize("kind", TRAINING_KINDS)

@@ -48,6 +48,35 @@ def run_evaluate_command(args) -> int:
     return 0
 
 
+def run_ladder_command(args) -> int:
+    """``footdrake ladder``: success against obstacle height into ``--out``; prints the
+    pooled table."""
+    from footdrake.experiment.ladder import OUTPUT_FILES as LADDER_FILES
+    from footdrake.experiment.ladder import ladder
+    from footdrake.terrain.families import FAMILY_KINDS
+
+    summary = ladder(
+        out_dir=args.out,
+        policies=args.policies,
+        kinds=args.kinds or list(FAMILY_KINDS),
+        heights=args.heights,
+        runs=args.runs,
+        seed=args.seed,
+        jobs=args.jobs,
+        model=args.model,
+        max_sim_time=args.max_sim_time,
+        progress=not args.no_progress,
+        sim=config_option(SimConfig, args.config),
+    )
+    out = Path(args.out)
+    text = (out / "ladder.md").read_text(encoding="utf-8")
+    print(text[text.index("## All kinds pooled"):], end="")
+    n = sum(r["runs"] for r in summary["rows"] if r["kind"] != "all")
+    print(f"{n} runs; wrote {', '.join(str(out / f) for f in LADDER_FILES)} "
+          f"and {out / 'runs'}/, {out / 'terrains'}/")
+    return 0
+
+
 def run_compare_command(args) -> int:
     """``footdrake compare``: paired differences of two evaluations' runs, or of the
     policies of one against ``--baseline``; printed, and written to ``--json``."""

@@ -333,6 +333,67 @@ def evaluate(
     check_output_dir("--out", out_dir)
     check_output_dir("--html-dir", html_dir)
     specs = plan_runs(terrains, policies, runs, seed)
+    grid = run_grid(specs, model=model, jobs=jobs, html_dir=html_dir, out_dir=out_dir,
+                    max_sim_time=max_sim_time, progress=progress, sim=sim)
+    ordered = grid.records
+    out = Path(out_dir)
+    _check_terrain_names(specs, ordered)
+    summary = {
+        "config": {
+            "format": SUMMARY_FORMAT,
+            "terrains": terrains,
+            "policies": policies,
+            "runs": int(runs),
+            "seed": int(seed),
+            "model": None if model is None else str(model),
+            "model_sha256": grid.model_sha256,
+            "terrain_sha256": {t: h for t, h in grid.terrain_sha256.items() if h is not None},
+            "max_sim_time": max_sim_time,
+            "sim": sim_dict,
+            "footdrake_version": footdrake.__version__,
+        },
+        "rows": summarize(ordered),
+    }
+    with reported_as("--out", out):
+        write_outputs(ordered, summary, out)
+    return summary
+
+
+@dataclass(frozen=True)
+class GridResult:
+    """What ``run_grid`` ran: one record per spec, in the specs' order, and the hashes that
+    the records' configuration was checked against."""
+
+    records: list
+    model_sha256: str | None
+    terrain_sha256: dict
+
+
+def run_grid(specs: Sequence[RunSpec], *, model: str | None = None, jobs: int = 1,
+             html_dir: str | os.PathLike | None = None,
+             out_dir: str | os.PathLike | None = None, max_sim_time: float | None = None,
+             progress: bool = False, sim=None, desc: str = "evaluate") -> GridResult:
+    """Runs ``specs`` (resuming what ``out_dir/runs`` already holds) and returns their
+    records: the engine of ``evaluate`` and ``ladder``.
+
+    Each finished run is saved at once as ``out_dir/runs/<spec.name>.json``; a record made
+    under another configuration (model, terrain file, policy source, SimConfig,
+    max_sim_time, footdrake version) is refused with an InputError rather than mixed in.
+    """
+    if out_dir is None:
+        raise InputError("evaluate", "--out", "an output folder is required")
+    if int(jobs) < 1:
+        raise InputError("--jobs", str(jobs), "must be >= 1")
+    if sim is None:
+        from footdrake.sim.config import SimConfig
+
+        sim = SimConfig()
+    check_config(sim)
+    sim_dict = dataclasses.asdict(sim)
+    check_output_dir("--out", out_dir)
+    check_output_dir("--html-dir", html_dir)
+    terrains = list(dict.fromkeys(spec.terrain for spec in specs))
+    policies = list(dict.fromkeys(spec.policy for spec in specs))
     terrain_hashes = _validate_terrains(terrains)
     model_path, model_sha = resolve_model(model)
     policy_hashes = {p: policy_source_sha256(p) for p in policies}
@@ -384,33 +445,13 @@ def evaluate(
             html_path.mkdir(parents=True, exist_ok=True)
     if todo:
         _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time,
-                     sim, runs_dir, jobs, progress)
+                     sim, runs_dir, jobs, progress, desc)
 
-    ordered = [records[i] for i in range(len(specs))]
-    _check_terrain_names(specs, ordered)
-    summary = {
-        "config": {
-            "format": SUMMARY_FORMAT,
-            "terrains": terrains,
-            "policies": policies,
-            "runs": int(runs),
-            "seed": int(seed),
-            "model": None if model is None else str(model),
-            "model_sha256": model_sha,
-            "terrain_sha256": {t: h for t, h in terrain_hashes.items() if h is not None},
-            "max_sim_time": max_sim_time,
-            "sim": sim_dict,
-            "footdrake_version": footdrake.__version__,
-        },
-        "rows": summarize(ordered),
-    }
-    with reported_as("--out", out):
-        write_outputs(ordered, summary, out)
-    return summary
+    return GridResult([records[i] for i in range(len(specs))], model_sha, terrain_hashes)
 
 
 def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time, sim,
-                 runs_dir, jobs, progress) -> None:
+                 runs_dir, jobs, progress, desc) -> None:
     from joblib import Parallel, delayed
     from tqdm import tqdm
 
@@ -420,7 +461,7 @@ def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim
                 "seed": spec.seed, "max_sim_time": max_sim_time,
                 "html": None if h is None else str(h), "sim": sim}
 
-    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc="evaluate",
+    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc=desc,
                disable=not progress, dynamic_ncols=True)
     try:
         for h in (html_for(specs[i]) for i in todo):

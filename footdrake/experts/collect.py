@@ -18,11 +18,13 @@ from footdrake.experts.dataset import Demonstration, DemoSet
 from footdrake.experts.oracle import OracleConfig, OraclePolicy, Rollout, rollout, start_state
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.planning.candidates import CandidateConfig
+from footdrake.terrain.builtin import UNSEEN_NAMES
 from footdrake.terrain.heightmap import PerceptionConfig
 from footdrake.terrain.terrain import Terrain
 
-TEST_TERRAIN_NAMES: tuple[str, ...] = ("terrain1", "terrain2", "terrain3", "terrain4")
-"""The paper's unseen test terrains: never demonstration terrains (DESIGN.md section 4)."""
+TEST_TERRAIN_NAMES: tuple[str, ...] = UNSEEN_NAMES
+"""The unseen test terrains, the paper's four and the rough set: never demonstration
+terrains (DESIGN.md section 4)."""
 DEFAULT_COUNT = 29
 FEATURE_HEIGHT_RANGE = 0.005
 """A candidate set "touches terrain features" when its true heights span more than this [m]

@@ -20,7 +20,14 @@ import re
 import numpy as np
 
 from footdrake.errors import InputError
-from footdrake.terrain.io import EXTRAS_HEIGHTMAP, heightmap_to_boxes, load_terrain
+from footdrake.terrain.families import (
+    FAMILY_KINDS,
+    check_family_height,
+    generate_family_terrain,
+    height_label,
+)
+from footdrake.terrain.io import load_terrain
+from footdrake.terrain.layout import grid_terrain, round_mm, slab
 from footdrake.terrain.terrain import Box, Terrain
 
 START = (0.0, 0.0)
@@ -30,24 +37,22 @@ MAX_NEIGHBOUR_STEP = 0.04
 TRAINING_KINDS: tuple[str, ...] = ("stairs", "blocks", "stepfield", "bars")
 _TRAINING_PER_KIND = 3
 TEST_NAMES: tuple[str, ...] = ("terrain1", "terrain2", "terrain3", "terrain4")
-
-
-def _slab(x0: float, x1: float, y0: float, y1: float, h: float) -> Box:
-    """A box from z = 0 to h over [x0, x1] x [y0, y1], coordinates rounded to 0.1 mm."""
-    r = lambda v: round(float(v), 4)  # noqa: E731 - tiny local formatter
-    return Box(center=(r(0.5 * (x0 + x1)), r(0.5 * (y0 + y1)), r(0.5 * h)),
-               size=(r(x1 - x0), r(y1 - y0), r(h)))
+ROUGH_NAMES: tuple[str, ...] = ("rough1", "rough2", "rough3", "rough4")
+"""The rough test set: fixed terrains with 5-8 cm obstacles, never demonstrated on."""
+UNSEEN_NAMES: tuple[str, ...] = TEST_NAMES + ROUGH_NAMES
+"""Every built-in test terrain: never a demonstration terrain."""
+TRAINING_FAMILY_TERRAINS: tuple[tuple[str, float, int], ...] = tuple(
+    (kind, height, seed) for kind in FAMILY_KINDS
+    for seed, height in enumerate((0.04, 0.07, 0.10)))
+"""(kind, height, seed) of the training terrains of the height-knob families (seeds below
+LADDER_SEED_BASE, so the ladder never walks one of them)."""
 
 
 def _grid_terrain(name: str, description: str, origin: tuple[float, float], resolution: float,
                   heights, extra_boxes: tuple[Box, ...] = ()) -> Terrain:
-    """A terrain described by a height grid (kept in extras, so files carry the grid)."""
-    hm = {"origin": [float(origin[0]), float(origin[1])], "resolution": float(resolution),
-          "heights": [[float(v) for v in row] for row in heights]}
-    boxes = tuple(extra_boxes) + heightmap_to_boxes(hm["origin"], hm["resolution"],
-                                                    np.array(hm["heights"], float))
-    return Terrain(name=name, start=START, goal=GOAL, boxes=boxes, description=description,
-                   extras={EXTRAS_HEIGHTMAP: hm})
+    """A built-in terrain described by a height grid, from START toward GOAL."""
+    return grid_terrain(name, description, START, GOAL, origin, resolution, heights,
+                        extra_boxes)
 
 
 # --- the four test terrains (fixed data; never change them) --------------------------------
@@ -55,11 +60,11 @@ def _grid_terrain(name: str, description: str, origin: tuple[float, float], reso
 def _terrain1() -> Terrain:
     w = 0.40
     boxes = (
-        _slab(0.45, 0.65, -w, w, 0.015),
-        _slab(0.85, 1.05, -w, 0.0, 0.020),
-        _slab(1.00, 1.20, 0.0, w, 0.015),
-        _slab(1.40, 1.60, -w, w, 0.020),
-        _slab(1.75, 1.90, -0.25, 0.15, 0.015),
+        slab(0.45, 0.65, -w, w, 0.015),
+        slab(0.85, 1.05, -w, 0.0, 0.020),
+        slab(1.00, 1.20, 0.0, w, 0.015),
+        slab(1.40, 1.60, -w, w, 0.020),
+        slab(1.75, 1.90, -0.25, 0.15, 0.015),
     )
     return Terrain("terrain1", START, GOAL, boxes,
                    "Test terrain 1: a few low steps (1.5-2 cm) with flat ground between.")
@@ -69,15 +74,15 @@ def _terrain2() -> Terrain:
     w = 0.40
     boxes = (
         # Stairs up and down across the whole width.
-        _slab(0.40, 0.60, -w, w, 0.015),
-        _slab(0.60, 0.82, -w, w, 0.030),
-        _slab(0.82, 1.02, -w, w, 0.015),
+        slab(0.40, 0.60, -w, w, 0.015),
+        slab(0.60, 0.82, -w, w, 0.030),
+        slab(0.82, 1.02, -w, w, 0.015),
         # Blocks, alternating sides.
-        _slab(1.22, 1.42, -w, -0.05, 0.025),
-        _slab(1.30, 1.50, 0.05, w, 0.020),
-        _slab(1.55, 1.75, -0.20, 0.20, 0.030),
-        _slab(1.55, 1.70, 0.25, w, 0.020),
-        _slab(1.75, 1.92, -w, w, 0.015),
+        slab(1.22, 1.42, -w, -0.05, 0.025),
+        slab(1.30, 1.50, 0.05, w, 0.020),
+        slab(1.55, 1.75, -0.20, 0.20, 0.030),
+        slab(1.55, 1.70, 0.25, w, 0.020),
+        slab(1.75, 1.92, -w, w, 0.015),
     )
     return Terrain("terrain2", START, GOAL, boxes,
                    "Test terrain 2: stairs up and down (1.5-3 cm) and blocks up to 3 cm.")
@@ -120,12 +125,89 @@ def _terrain4() -> Terrain:
         (0.44, -0.36), 0.08, [[v / 1000 for v in row] for row in _TERRAIN4_MM])
 
 
+# --- the rough test set (fixed data; never change them) -------------------------------------
+
+def _stones(x0: float, x1: float, y0: float, y1: float, pitch: float, size: float,
+            tops_mm) -> tuple[Box, ...]:
+    """Square stepping stones on a grid over [x0, x1] x [y0, y1]; ``tops_mm[i][j]`` is the
+    height of stone j of row i (rows along y)."""
+    xs = np.arange(x0 + size / 2, x1 - size / 2 + 1e-9, pitch)
+    ys = np.arange(y0 + size / 2, y1 - size / 2 + 1e-9, pitch)
+    return tuple(slab(cx - size / 2, cx + size / 2, cy - size / 2, cy + size / 2,
+                      tops_mm[i % len(tops_mm)][j % len(tops_mm[0])] / 1000)
+                 for i, cy in enumerate(ys) for j, cx in enumerate(xs))
+
+
+def _rough1() -> Terrain:
+    w = 0.45
+    boxes = (
+        slab(0.45, 0.90, -w, w, 0.050),   # a mesa
+        slab(1.10, 1.32, -w, w, 0.025),   # stairs up and down
+        slab(1.32, 1.58, -w, w, 0.050),
+        slab(1.58, 1.80, -w, w, 0.025),
+    )
+    return Terrain("rough1", START, GOAL, boxes,
+                   "Rough test terrain 1: a 5 cm mesa, then stairs up to 5 cm and down.")
+
+
+def _rough2() -> Terrain:
+    w = 0.45
+    boxes = (
+        slab(0.45, 0.70, -w, w, 0.060),   # platforms with gaps to the ground
+        slab(0.77, 1.00, -w, w, 0.060),
+        slab(1.08, 1.28, -w, w, 0.055),
+    ) + _stones(1.40, 1.86, -0.42, 0.42, 0.125, 0.085,
+                ((60, 55, 58, 60), (57, 60, 54, 59), (60, 56, 60, 55)))
+    return Terrain("rough2", START, GOAL, boxes,
+                   "Rough test terrain 2: 6 cm platforms with gaps, then 6 cm stepping stones.")
+
+
+# Heights in millimetres, rows along y (from y = -0.42), columns along x (from x = 1.02).
+_ROUGH3_MM = (
+    (10, 45, 70, 30, 55, 20),
+    (35, 60, 15, 65, 40, 0),
+    (0, 25, 50, 70, 10, 45),
+    (55, 70, 35, 5, 60, 30),
+    (20, 40, 65, 45, 25, 70),
+    (60, 5, 30, 55, 70, 15),
+    (40, 65, 20, 35, 0, 50),
+)
+
+
+def _rough3() -> Terrain:
+    w = 0.45
+    stairs = (
+        slab(0.45, 0.66, -w, w, 0.035),
+        slab(0.66, 0.92, -w, w, 0.070),
+        slab(0.92, 1.02 - 0.06, -w, w, 0.035),
+    )
+    return _grid_terrain(
+        "rough3", "Rough test terrain 3: stairs up to 7 cm, then a step field of 12 cm cells "
+                  "up to 7 cm.", (1.02 + 0.06, -0.36), 0.12,
+        [[v / 1000 for v in row] for row in _ROUGH3_MM], stairs)
+
+
+def _rough4() -> Terrain:
+    w = 0.45
+    boxes = (
+        slab(0.45, 0.82, -w, w, 0.080),   # a mesa
+        slab(0.90, 1.10, -w, w, 0.080),   # a platform beyond a gap
+        slab(1.16, 1.28, -0.30, 0.05, 0.060),  # rocks
+        slab(1.20, 1.34, 0.12, 0.30, 0.075),
+    ) + _stones(1.44, 1.88, -0.40, 0.40, 0.13, 0.09,
+                ((80, 72, 78), (75, 80, 70), (78, 74, 80)))
+    return Terrain("rough4", START, GOAL, boxes,
+                   "Rough test terrain 4: an 8 cm mesa, a platform beyond a gap, rocks, and "
+                   "8 cm stepping stones.")
+
+
 def _flat() -> Terrain:
     return Terrain("flat", START, GOAL, (), "Flat ground, no obstacles.")
 
 
 _FIXED = {"flat": _flat, "terrain1": _terrain1, "terrain2": _terrain2,
-          "terrain3": _terrain3, "terrain4": _terrain4}
+          "terrain3": _terrain3, "terrain4": _terrain4, "rough1": _rough1, "rough2": _rough2,
+          "rough3": _rough3, "rough4": _rough4}
 
 
 # --- training terrains ------------------------------------------------------------------------
@@ -148,11 +230,6 @@ def limit_neighbour_steps(h: np.ndarray, max_step: float) -> np.ndarray:
         if not bad.any():
             return h
         h = np.where(bad, cap, h)
-
-
-def _mm(v) -> np.ndarray:
-    """Rounded to whole millimetres (training heights; the test grids use 5 mm)."""
-    return np.round(np.asarray(v, float), 3)
 
 
 def _gen_stairs(rng: np.random.Generator) -> tuple[tuple[Box, ...], dict | None, str]:
@@ -179,8 +256,8 @@ def _gen_stairs(rng: np.random.Generator) -> tuple[tuple[Box, ...], dict | None,
         if h > 0 and rng.random() < 0.5:
             tread(max(h - rng.uniform(0.005, 0.03), 0.0))
         tread(0.0)  # ground between flights
-    heights = limit_neighbour_steps(_mm(heights), 0.035)
-    boxes = tuple(_slab(edges[i], edges[i + 1], -half_w, half_w, hz)
+    heights = limit_neighbour_steps(round_mm(heights), 0.035)
+    boxes = tuple(slab(edges[i], edges[i + 1], -half_w, half_w, hz)
                   for i, hz in enumerate(heights.tolist()) if hz > 0 and edges[i + 1] > edges[i])
     return boxes, None, "flights of stairs up and down across the width"
 
@@ -191,13 +268,13 @@ def _gen_blocks(rng: np.random.Generator) -> tuple[tuple[Box, ...], dict | None,
         sx, sy = rng.uniform(0.08, 0.30), rng.uniform(0.08, 0.40)
         cx = rng.uniform(0.38 + sx / 2, 1.95 - sx / 2)
         cy = rng.uniform(-0.42 + sy / 2, 0.42 - sy / 2)
-        h = float(_mm(rng.uniform(0.01, 0.04)))
-        boxes.append(_slab(cx - sx / 2, cx + sx / 2, cy - sy / 2, cy + sy / 2, h))
+        h = float(round_mm(rng.uniform(0.01, 0.04)))
+        boxes.append(slab(cx - sx / 2, cx + sx / 2, cy - sy / 2, cy + sy / 2, h))
         inset = rng.uniform(0.03, 0.06)
         if rng.random() < 0.5 and min(sx, sy) - 2 * inset >= 0.06:
             # A smaller block stacked on top: at most 2.5 cm above its base, 6 cm in all.
-            top = float(_mm(min(h + rng.uniform(0.01, 0.025), 0.06)))
-            boxes.append(_slab(cx - sx / 2 + inset, cx + sx / 2 - inset,
+            top = float(round_mm(min(h + rng.uniform(0.01, 0.025), 0.06)))
+            boxes.append(slab(cx - sx / 2 + inset, cx + sx / 2 - inset,
                                cy - sy / 2 + inset, cy + sy / 2 - inset, top))
     return tuple(boxes), None, "scattered blocks, some stacked"
 
@@ -216,8 +293,8 @@ def _gen_stepfield(rng: np.random.Generator) -> tuple[tuple[Box, ...], dict | No
     f = (1 - smooth) * f + smooth * 3.0 * avg
     f = (f - f.min()) / max(f.max() - f.min(), 1e-9)
     lo, hi = rng.uniform(-0.02, 0.01), rng.uniform(0.03, 0.065)
-    h = limit_neighbour_steps(np.clip(_mm(lo + f * (hi - lo)), 0.0, 0.06), MAX_NEIGHBOUR_STEP)
-    h = _mm(h)
+    h = limit_neighbour_steps(np.clip(round_mm(lo + f * (hi - lo)), 0.0, 0.06), MAX_NEIGHBOUR_STEP)
+    h = round_mm(h)
     hm = {"origin": [round(x0 + r / 2, 4), round(-(ny - 1) * r / 2, 4)], "resolution": r,
           "heights": h.tolist()}
     return (), hm, f"a step field of {r * 100:.1f} cm cells"
@@ -231,22 +308,22 @@ def _gen_bars(rng: np.random.Generator) -> tuple[tuple[Box, ...], dict | None, s
         if rng.random() < 0.6:
             length = rng.uniform(0.15, 0.40)
             x1 = min(x + length, 1.95)
-            ph = float(_mm(rng.uniform(0.015, 0.04)))
+            ph = float(round_mm(rng.uniform(0.015, 0.04)))
             y0, y1 = (-half_w, half_w) if rng.random() < 0.6 else sorted(
                 rng.uniform(-half_w, half_w, size=2) + np.array([-0.15, 0.15]))
             y0, y1 = max(y0, -half_w), min(y1, half_w)
-            boxes.append(_slab(x, x1, y0, y1, ph))
+            boxes.append(slab(x, x1, y0, y1, ph))
             if rng.random() < 0.5 and x1 - x > 0.12 and y1 - y0 > 0.2:
                 # A bar lying across the platform, inset from its edges so that it stands
                 # at most 2.5 cm above the platform around it.
                 bw = rng.uniform(0.02, 0.05)
                 bx = rng.uniform(x + 0.03, x1 - 0.03 - bw)
-                bh = float(_mm(min(ph + rng.uniform(0.01, 0.025), 0.06)))
-                boxes.append(_slab(bx, bx + bw, y0 + 0.03, y1 - 0.03, bh))
+                bh = float(round_mm(min(ph + rng.uniform(0.01, 0.025), 0.06)))
+                boxes.append(slab(bx, bx + bw, y0 + 0.03, y1 - 0.03, bh))
             x = x1 + rng.uniform(0.04, 0.12)  # a gap (trench) down to the ground
         else:
             bw = rng.uniform(0.02, 0.05)
-            boxes.append(_slab(x, x + bw, -half_w, half_w, float(_mm(rng.uniform(0.01, 0.03)))))
+            boxes.append(slab(x, x + bw, -half_w, half_w, float(round_mm(rng.uniform(0.01, 0.03)))))
             x = x + bw + rng.uniform(0.08, 0.25)
     return tuple(boxes), None, "platforms with gaps between them, and bars across"
 
@@ -283,20 +360,58 @@ def generate_training_terrain(seed: int, kind: str) -> Terrain:
 _TRAIN_RE = re.compile(r"^train_([a-z]+)_(\d+)$")
 
 
+def training_family_name(kind: str, height: float, seed: int) -> str:
+    """``train_<kind>_<height>_<seed>``, e.g. ``train_mesa_7cm_1``."""
+    return f"train_{kind}_{height_label(height)}_{int(seed)}"
+
+
+_TRAINING_FAMILIES = {training_family_name(*k): k for k in TRAINING_FAMILY_TERRAINS}
+
+
 def training_terrain_names() -> list[str]:
-    """The fixed training set (demonstrations come from these only)."""
-    return [f"train_{kind}_{k}" for kind in TRAINING_KINDS for k in range(_TRAINING_PER_KIND)]
+    """The fixed training set (demonstrations come from these only): the step-like
+    families of up to 6 cm, then the height-knob families up to 10 cm."""
+    return ([f"train_{kind}_{k}" for kind in TRAINING_KINDS for k in range(_TRAINING_PER_KIND)]
+            + list(_TRAINING_FAMILIES))
+
+
+def generate_terrain(kind: str, height: float | None, seed: int) -> Terrain:
+    """What ``footdrake terrain generate KIND [--height H] [--seed N]`` writes.
+
+    With a height, a terrain of a height-knob family (terrain/families.py; kinds
+    FAMILY_KINDS); without one, a training terrain of the step-like families
+    (TRAINING_KINDS).  A kind that needs a height without one, or one with a height it has
+    no knob for, is an InputError.
+    """
+    if height is None:
+        if kind in TRAINING_KINDS:
+            return generate_training_terrain(seed, kind)
+        if kind in FAMILY_KINDS:
+            raise InputError("--height", "missing",
+                             f"kind {kind} needs an obstacle height in metres, e.g. 0.06")
+        raise InputError("kind", str(kind), "unknown terrain kind; kinds: "
+                         f"{', '.join(dict.fromkeys(FAMILY_KINDS + TRAINING_KINDS))}")
+    if kind not in FAMILY_KINDS:
+        if kind in TRAINING_KINDS:
+            raise InputError("--height", str(height), f"kind {kind} has no height knob; "
+                             f"kinds with one: {', '.join(FAMILY_KINDS)}")
+        raise InputError("kind", str(kind), "unknown terrain kind; kinds with a height: "
+                         f"{', '.join(FAMILY_KINDS)}")
+    return generate_family_terrain(kind, check_family_height(height), seed)
 
 
 def builtin_names() -> list[str]:
-    """Every built-in terrain name: flat, terrain1..terrain4, then the training set."""
+    """Every built-in terrain name: flat, terrain1..terrain4, rough1..rough4, then the
+    training set."""
     return list(_FIXED) + training_terrain_names()
 
 
 def builtin_kind(name: str) -> str:
-    """``flat``, ``test`` or ``train``."""
+    """``flat``, ``test``, ``rough`` or ``train``."""
     if name == "flat":
         return "flat"
+    if name in ROUGH_NAMES:
+        return "rough"
     return "test" if name in TEST_NAMES else "train"
 
 
@@ -304,6 +419,9 @@ def get_builtin(name: str) -> Terrain:
     """The built-in terrain ``name``; an unknown name is an InputError."""
     if name in _FIXED:
         return _FIXED[name]()
+    if name in _TRAINING_FAMILIES:
+        kind, height, seed = _TRAINING_FAMILIES[name]
+        return generate_family_terrain(kind, height, seed, name=name)
     if name in training_terrain_names():
         m = _TRAIN_RE.match(name)
         return generate_training_terrain(int(m.group(2)), m.group(1))

@@ -1,5 +1,5 @@
-"""``footdrake terrain list | export NAME --out FILE | generate KIND [--seed N] --out FILE |
-show NAME|FILE --html FILE``."""
+"""``footdrake terrain list | export NAME --out FILE |
+generate KIND [--height H] [--seed N] --out FILE | show NAME|FILE --html FILE``."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from footdrake.io import atomic_write_text, check_output_file, reported_as
 from footdrake.terrain.builtin import (
     builtin_kind,
     builtin_names,
-    generate_training_terrain,
+    generate_terrain,
     get_builtin,
     resolve_terrain,
     terrain_summary,
@@ -33,7 +33,7 @@ def run_terrain_command(args) -> int:
         return 0
     if args.terrain_command == "generate":
         check_output_file("--out", args.out)
-        terrain = generate_training_terrain(args.seed, args.kind)
+        terrain = generate_terrain(args.kind, getattr(args, "height", None), args.seed)
         with reported_as("--out", args.out):
             save_terrain(terrain, args.out)
         s = terrain_summary(terrain)
