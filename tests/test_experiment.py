@@ -578,10 +578,12 @@ def test_reproduce_protocol_wiring(tmp_path, monkeypatch, capsys):
     assert cmd.run_reproduce_command(args) == 0
     names, count, seed = calls["collect"]
     assert names == list(training_terrain_names()) and count == 29 and seed == 0
-    assert not set(names) & {"terrain1", "terrain2", "terrain3", "terrain4"}
+    unseen = ["terrain1", "terrain2", "terrain3", "terrain4", "rough1", "rough2", "rough3",
+              "rough4"]
+    assert not set(names) & set(unseen), "demonstrations never come from a test terrain"
     kw = calls["evaluate"]
     assert list(kw["policies"]) == ["proposed", "lee2006", "ranking", "expert", "nominal"]
-    assert list(kw["terrains"]) == ["terrain1", "terrain2", "terrain3", "terrain4"]
+    assert list(kw["terrains"]) == unseen, "the paper's four, then the rough set beside them"
     assert (kw["runs"], kw["seed"], kw["jobs"], kw["max_sim_time"]) == (3, 0, 2, None)
     assert kw["model"] == str(out / "model.json") and Path(kw["out_dir"]) == out
     assert (out / "demos.json").is_file() and (out / "model.json").is_file()

@@ -17,12 +17,15 @@ from footdrake.io import (
     reported_as,
 )
 from footdrake.sim.config import SimConfig
+from footdrake.terrain.builtin import ROUGH_NAMES
 
 # The paper's protocol (section IV.B-C, DESIGN.md section 4).
 REPRODUCE_DEMONSTRATIONS = 29
 REPRODUCE_DEMO_SEED = 0
 REPRODUCE_POLICIES = ("proposed", "lee2006", "ranking", "expert", "nominal")
 REPRODUCE_EVAL_SEED = 0
+REPRODUCE_TERRAINS = (*TEST_TERRAINS, *ROUGH_NAMES)
+"""The paper's four test terrains, then the rough test set beside them."""
 
 
 def run_evaluate_command(args) -> int:
@@ -125,8 +128,8 @@ def run_reproduce_command(args) -> int:
 
     1. 29 oracle demonstrations on the training terrains (never terrain1-4) -> demos.json;
     2. training (templates, ranking, value functions) -> model.json;
-    3. evaluation of proposed, lee2006, ranking, expert and nominal on terrain1-4,
-       ``--runs`` runs each (run k uses seed k), with ``--jobs`` workers.
+    3. evaluation of proposed, lee2006, ranking, expert and nominal on terrain1-4 and the
+       rough set rough1-4, ``--runs`` runs each (run k uses seed k), with ``--jobs`` workers.
 
     ``--config SIM.yaml`` (a SimConfig) sets what every stage walks with: the oracle
     demonstrates with its crawl, candidate grid and perception, and the runs use all of
@@ -185,12 +188,12 @@ def run_reproduce_command(args) -> int:
         _done(t0, f"model -> {model_path}")
 
     t0 = _stage(3, 3, f"evaluation: {', '.join(REPRODUCE_POLICIES)} on "
-                      f"{', '.join(TEST_TERRAINS)}, {args.runs} run(s) each, "
+                      f"{', '.join(REPRODUCE_TERRAINS)}, {args.runs} run(s) each, "
                       f"{args.jobs} job(s)")
-    evaluate(model=str(model_path), terrains=TEST_TERRAINS, policies=REPRODUCE_POLICIES,
+    evaluate(model=str(model_path), terrains=REPRODUCE_TERRAINS, policies=REPRODUCE_POLICIES,
              runs=args.runs, seed=REPRODUCE_EVAL_SEED, jobs=args.jobs, html_dir=None,
              out_dir=out, max_sim_time=None, progress=progress, sim=sim)
-    _done(t0, f"{len(TEST_TERRAINS) * len(REPRODUCE_POLICIES) * args.runs} runs")
+    _done(t0, f"{len(REPRODUCE_TERRAINS) * len(REPRODUCE_POLICIES) * args.runs} runs")
 
     print((out / "tables.md").read_text(encoding="utf-8"), end="")
     print(f"wrote {demos_path}, {model_path}, "
