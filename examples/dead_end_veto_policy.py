@@ -3,8 +3,8 @@
     footdrake evaluate --policies examples/dead_end_veto_policy.py:Proposed proposed \\
         --terrains train_stairs_0 train_blocks_0 --runs 3 --jobs 2 --out veto
 
-Some of the experiment's falls are a robot left with no reachable foothold (README, "Few
-of our falls are a stuck robot now"; most of them were, before the IK's nearest pose),
+Some of the experiment's falls are a robot left with no reachable foothold (docs/results.md;
+most of them were, before the IK's nearest pose),
 which the one-step lookahead of eq. 4 does not see coming. This policy ranks the
 candidates as the value policy does (R + gamma V-hat), then walks down that ranking and
 takes the first candidate after which the next leg of the crawl (or, with

@@ -14,7 +14,7 @@
    once per step with the physics in between.
 
 The gaps between 1 and 2 and between 3 and 4 are the cost of the caches the physics leaves
-cold; README ("The decision") discusses it.  One BLAS thread, as in a walk.
+cold; docs/performance.md discusses it.  One BLAS thread, as in a walk.
 
 Instruction counts, which a noisy machine does not change (about 2 minutes)::
 

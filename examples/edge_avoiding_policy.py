@@ -5,10 +5,10 @@ edge (up to 3 cm away), and among those the nearest to the nominal stride.
     footdrake evaluate --policies examples/edge_avoiding_policy.py:EdgeAvoidingPolicy nominal \\
         --terrains terrain1 terrain2 --runs 3 --jobs 2 --out edge_vs_nominal
 
-Any ``FILE.py:FACTORY`` or ``MODULE:FACTORY`` works the same way (README: "Your own
-policy").  The factory, here the class, is called with the keyword arguments it accepts
-among ``model_path`` and ``sim``; this one takes neither.  The policy sees what every
-planner sees: the planning state, the candidates (with their reachability and next
+Any ``FILE.py:FACTORY`` or ``MODULE:FACTORY`` works the same way (docs/policies.md).  The
+factory, here the class, is called with the keyword arguments it accepts among
+``model_path`` and ``sim``; this one takes neither.  The policy sees what every planner
+sees: the planning state, the candidates (with their reachability and next
 states) and the perceived height map, never the true terrain.
 """
 

@@ -4,8 +4,9 @@
     footdrake evaluate --terrains sweep_terrains/*.json \\
         --policies proposed lee2006 ranking nominal expert --runs 1 --jobs 2 --out sweep
 
-Writes 14 ``footdrake-terrain/1`` files (README, Known limitations, "Harder terrains than
-the test set"), all from one seeded generator, so the same files come out every time:
+Writes 14 ``footdrake-terrain/1`` files (docs/terrains.md; how the policies walk them:
+docs/limitations.md), all from one seeded generator, so the same files come out every
+time:
 
 - ``rand0`` ... ``rand5``: 5 to 25 boxes each, 3-40 cm wide, 0.5-6 cm high (``--max-height``
   sets the 6 cm; the boxes' places and sizes do not depend on it), scattered over the 2 m

@@ -14,9 +14,9 @@ and FootIK's failures per run.  It also counts the steps whose swing needed an a
 the leg's reach (``Landing.apex_reachable``: from the body pose held during the swing, the
 foot cannot be at the apex above the start, the middle and the end of its path), how
 many of those missed, and how many such swings the walks with a fall had against those
-without (README, Known limitations, "Boxes higher than 4 cm").
+without (docs/limitations.md).
 
-This is how the IK's fallback was found (docs/findings.md, "Out of reach: the nearest pose"):
+This is how the IK's fallback was found (CHANGELOG.md):
 ``--config`` on a file holding ``ik_fallback: hold`` gives the walks before it, where
 whole steps froze in mid-air.
 """

@@ -2,7 +2,7 @@
 # Copy this file, change what you study and pass it to walk, evaluate or demonstrate:
 #     footdrake walk --config my_sim.yaml
 # Keys you leave out keep their defaults; an unknown key or an out-of-range value is an
-# error naming the file and the field (README: Configuration).  Lengths in metres, times
+# error naming the file and the field (docs/configuration.md).  Lengths in metres, times
 # in seconds.
 plant:                      # the physics (DESIGN.md section 6's measured choices)
   time_step: 0.002

@@ -3,7 +3,7 @@
     python examples/stuck_falls.py [--runs 10] [--jobs 2] [--policies ...] [--terrains ...]
 
 The experiment's records count a robot with no reachable foothold, re-placed where it
-stood, as a fall (README, Known limitations, "Stuck counts as a fall"): the paper's falls
+stood, as a fall (docs/limitations.md): the paper's falls
 are tip-overs.  This walks the same runs as ``footdrake reproduce`` (run k with seed k,
 the bundled model, the default settings, so each run's record is the one in
 docs/results/runs.csv) and splits each (terrain, policy) pair's falls into the two kinds

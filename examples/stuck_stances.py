@@ -31,8 +31,8 @@ would free (some candidate reachable):
 - another leg, with all of the planner's retries, reaching a foothold (the retry of
   ``recovery_other_legs``, off by default).
 
-docs/findings.md ("Most stuck stances are past the hip roll's reach") reports its runs with
-the defaults and with `recovery_turn: 0`.
+CHANGELOG.md (the turns before giving up) and docs/findings.md report its runs with
+the defaults of their day and with `recovery_turn: 0`.
 """
 
 from dataclasses import replace

@@ -1,6 +1,6 @@
 # Training's settings (footdrake.learning.model.TrainConfig), all at their defaults.
 #     footdrake train --demos demos.json --config my_train.yaml --out model.json
-# Keys you leave out keep their defaults (README: Configuration, Learning footholds).
+# Keys you leave out keep their defaults (docs/configuration.md, docs/learning.md).
 templates:                  # terrain templates at two scales (III.C)
   medium_size: 0.06         # patch sides [m]
   large_size: 0.12

@@ -133,7 +133,7 @@ def decision_latency_by_candidates(model_path, grids, repeats: int) -> dict:
     grids of each size and the model's own grid, one BLAS thread as in a walk.  Back to
     back, so the planner's code and data stay in the caches; inside a walk the physics
     between two decisions evicts them, and the walk's decision_latencies_s are higher
-    (README: Performance, "The decision")."""
+    (docs/performance.md)."""
     from footdrake.sim.walk import one_blas_thread
 
     policy, model, problems = _decision_problems(model_path)
@@ -240,8 +240,8 @@ def eval_throughput(runs: int, sim_time: float, jobs: int) -> float:
 def machine() -> dict:
     """What the figures were measured on: the CPU's model name (Linux's /proc/cpuinfo, else
     platform.processor()), the CPU count and the versions of Python, numpy and drake.
-    Benches from different machines differ by factors of two or three (README,
-    Performance), so a bench file says which machine it comes from."""
+    Benches from different machines differ by factors of two or three (docs/performance.md),
+    so a bench file says which machine it comes from."""
     import platform
     from importlib import metadata
 

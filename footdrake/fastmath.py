@@ -2,7 +2,7 @@
 
 Inside a walk each decision starts with cold caches (the physics ran in between), and
 then every *distinct* numpy function it calls costs several microseconds to bring back,
-beyond its own work (README: Performance, "The decision").  So the hot path keeps to a
+beyond its own work (docs/performance.md).  So the hot path keeps to a
 small set: ufuncs and their ``reduce``, indexing and ``empty``; no einsum, ``np.where``,
 ``np.clip``, ``np.stack``, ``np.concatenate``, ``np.full`` or shape helpers.
 

@@ -1,6 +1,6 @@
 """The bundled model is what footdrake's own commands make from the bundled demonstrations.
 
-README: ``footdrake demonstrate --expert oracle --out footdrake/data/default_demos.json``
+docs/learning.md: ``footdrake demonstrate --expert oracle --out footdrake/data/default_demos.json``
 then ``footdrake train --demos footdrake/data/default_demos.json --out
 footdrake/data/default_model.json``.
 """

@@ -76,8 +76,8 @@ def test_closed_form_ik_flags_points_out_of_reach():
 
 def test_model_constants_mirror_the_urdf_exactly(plant):
     # footdrake/robot/model.py repeats the URDF's geometry for the closed-form kinematics
-    # that the planner, features and oracle use; whoever edits one (another robot, README
-    # "Another robot") must edit the other, and this is what tells them.
+    # that the planner, features and oracle use; whoever edits one (another robot,
+    # docs/robot-and-diagram.md) must edit the other, and this is what tells them.
     from footdrake.robot.model import BODY_NAME, FOOT_RADIUS
 
     ctx = plant.CreateDefaultContext()

@@ -2,7 +2,7 @@
 InputError naming a field; never with another exception.  And what loads stays usable:
 a terrain is perceived, demonstrations rebuild their candidates, a model scores them.
 
-The values are the ones that found real crashes (README: Tests): finite but absurd
+The values are the ones that found real crashes (CHANGELOG.md): finite but absurd
 numbers, wrong types, shortened and lengthened lists, deleted keys.
 """
 

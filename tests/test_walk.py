@@ -142,7 +142,7 @@ def test_a_walk_runs_blas_on_one_thread(monkeypatch):
 def test_a_stuck_robot_is_re_placed_counted_as_a_fall_and_named(run_cli, tmp_path,
                                                                 cliff_terrain):
     # The cliff (conftest): the robot gets stuck and is re-placed where it stands
-    # (DESIGN.md section 5; README, "Stuck counts as a fall").
+    # (DESIGN.md section 5; docs/limitations.md).
     out = tmp_path / "walk.json"
     p = run_cli("walk", "--terrain", cliff_terrain, "--policy", "nominal", "--max-sim-time", "4",
                 "--json", out, "--no-progress")

@@ -129,7 +129,7 @@ class FootIK(LeafSystem):
     ``"hold"`` (the walks reported before 2026-12-17's fourth run) the whole command holds
     still instead: one swing foot's apex out of reach then froze all twelve joints,
     the swing foot in mid-air short of its foothold, and on the training terrains it was
-    the main cause of missed footholds (docs/findings.md, "Out of reach: the nearest pose").
+    the main cause of missed footholds (CHANGELOG.md).
     """
 
     FALLBACKS = ("nearest", "hold")

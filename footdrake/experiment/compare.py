@@ -1,7 +1,7 @@
 """Paired comparisons of run records: ``footdrake compare``.
 
 Walks differ by seed (start pose, perception noise) far more than two policies or two
-versions differ on average, so README's comparisons pair runs that share everything but
+versions differ on average, so the guide's comparisons pair runs that share everything but
 the change: the same terrain and seed under two policies (one evaluation), or the same
 terrain, policy and seed under two evaluations (before and after a change).  Each metric
 is then the mean of the paired differences, with one standard error of that mean

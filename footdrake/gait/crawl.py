@@ -37,8 +37,8 @@ class CrawlConfig:
     swing_duration: float = 0.24
     step_clearance: float = 0.025
     """Swing apex above the highest perceived terrain under the swing path [m].  3.5 cm
-    walked the training terrains much worse, 1.5-2 cm no better beyond the noise (docs/findings.md,
-    "The swing apex: 2.5 cm stays")."""
+    walked the training terrains much worse, 1.5-2 cm no better beyond the noise
+    (docs/findings.md)."""
     stability_margin: float = 0.03
     """How far inside the support triangle the body centre stays during a swing [m]."""
     max_body_tilt: float = 0.35

@@ -204,7 +204,7 @@ class Model:
 
 
 def default_model_path() -> Path:
-    """footdrake/data/default_model.json, the bundled model (README: how it was made)."""
+    """footdrake/data/default_model.json, the bundled model (docs/learning.md: how it is made)."""
     return Path(str(resources.files("footdrake.data").joinpath("default_model.json")))
 
 

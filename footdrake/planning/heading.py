@@ -2,9 +2,9 @@
 
 Beyond the paper, whose robot always heads for the goal.  The static crawl climbs steps of
 up to about 4 cm between neighbouring heights (the built-in terrains' limit), but a box 5
-or 6 cm higher than the ground around it defeats every policy, the oracle too (README,
-Known limitations, "Boxes higher than 4 cm"): choosing footholds cannot help where the
-step itself is too high.  So where the perceived map shows such a step, the planner
+or 6 cm higher than the ground around it defeats every policy, the oracle too
+(docs/limitations.md): choosing footholds cannot help where the step itself is too high.
+So where the perceived map shows such a step, the planner
 finds the shortest way to the goal that keeps ``half_width`` from every such step
 (distance_to_goal: a navigation function, computed once per map by Dijkstra's algorithm
 over the map's cells) and heads down it: of the headings within ``max_offset`` of the

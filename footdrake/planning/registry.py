@@ -8,7 +8,7 @@ keyword arguments it accepts among ``model_path`` (the ``--model`` file, or None
 with ``choose(state, candidates, height_map, goal_xy) -> index`` and, optionally,
 ``prepare(height_map)``.  Like every policy but ``expert``, a plugin sees only the
 perceived height map, never the true terrain.  ``walk --policy`` and ``evaluate
---policies`` take such names as they take the built-in ones (README: "Your own policy").
+--policies`` take such names as they take the built-in ones (docs/policies.md).
 """
 
 from __future__ import annotations

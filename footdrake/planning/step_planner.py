@@ -52,8 +52,8 @@ class Landing:
         """Whether the leg could be at the planned apex above the start, the middle and the
         end of its swing from the swing's body pose (reward.swing_apex_reachable).  Where
         not, the foot rose only as high as its leg goes, and the reward predicts that it
-        strikes what it had to clear; most such swings still land (README, Known
-        limitations, "Boxes higher than 4 cm")."""
+        strikes what it had to clear; most such swings still land
+        (docs/limitations.md)."""
         return swing_apex_reachable(self.leg, self.p_WF_start, self.p_WF_target, self.apex_z,
                                     self.p_WB_swing, self.rpy_swing)
 
@@ -94,13 +94,13 @@ class PlannerState:
 
 RECOVERY_BODY_DROP = 0.02
 """SimConfig.recovery_body_drop's default [m]: the body is lowered by 1 cm, then 2 cm,
-before a robot with no reachable foothold counts as stuck (README, Candidates)."""
+before a robot with no reachable foothold counts as stuck (docs/robot-and-diagram.md)."""
 
 
 RECOVERY_TURN = 0.16
 """SimConfig.recovery_turn's default [rad]: a robot still stuck with the body lower is
 turned by up to 0.16 rad, in steps of RECOVERY_TURN_STEP, before it counts as stuck
-(README, Candidates)."""
+(docs/robot-and-diagram.md)."""
 
 RECOVERY_TURN_STEP = 0.04
 """The heading change between two turn retries of candidates_with_recovery [rad]."""
@@ -192,16 +192,16 @@ def candidates_with_recovery(feet: np.ndarray, yaw: float, leg: int, problem: Pl
     each time without stability margin at every body height tried: turning the body swings
     its hips around, and a foot past its hip roll's reach comes back into it (11 of 21
     stuck stances of proposed on the training terrains are freed by a turn of 0.08 rad,
-    17 by 0.16, README).  Still without one, and with ``problem.recovery_stance_heading``,
+    17 by 0.16, CHANGELOG.md).  Still without one, and with ``problem.recovery_stance_heading``,
     the body is turned to the heading the stance itself points along, brought to within
     RECOVERY_STANCE_MAX_OFF_GOAL of the goal's direction (stance_headings), when that lies
     beyond the turns just tried, at every body height tried: a stance whose feet have come
     to point far from the planned heading puts a hip roll past its limit at that heading
     (the 10 stances proposed still got stuck in on the training terrains pointed 0.13 to
-    0.64 rad away from it, and its own heading frees 7 of them, README).  Then, with
+    0.64 rad away from it, and its own heading frees 7 of them, CHANGELOG.md).  Then, with
     ``problem.recovery_spacing_scale`` > 1, the grid is tried once more that much wider:
     a foot left behind can put the whole nominal grid out of reach while a wider one still
-    offers footholds (5 of 23 such states on the training terrains, README).
+    offers footholds (5 of 23 such states on the training terrains, docs/findings.md).
     """
 
     def attempt(heading, crawl):
@@ -243,7 +243,7 @@ def candidates_for_some_leg(feet: np.ndarray, yaw: float, leg: int, problem: Pla
     of another leg moves the body to another support triangle, and the stuck leg may reach
     again when its turn comes round (6 of the 10 stances proposed still got stuck in on
     the training terrains had another leg with a reachable foothold; in the closed loop it
-    freed few for good, docs/findings.md, "Another leg before giving up").  But a leg
+    freed few for good, docs/findings.md).  But a leg
     in ``handed_off`` (it handed its last turn to another and is stuck again) does not
     hand off again: that other leg's step did not free it, and another would go round in
     a loop (the leg before it stepping onto the same foothold, turn after turn).

@@ -28,7 +28,7 @@ def run_walk_command(args) -> int:
     record = outcome.record
     print(json.dumps(record, indent=2))
     if outcome.stuck_replacements:
-        # The record counts them as falls (README, "Stuck counts as a fall"); say which,
+        # The record counts them as falls (docs/limitations.md); say which,
         # or a run that never moves (a start across a step edge) looks like one that tips.
         print(f"footdrake: note: {stuck_note(outcome.stuck_replacements, record['falls'], sim)}",
               file=sys.stderr)
@@ -52,5 +52,5 @@ def stuck_note(stuck: int, falls: int, sim: SimConfig) -> str:
     names = " and ".join([", ".join(off[:-1]), off[-1]] if len(off) > 2 else off)
     hint = f"; {names} in a --config file would try more first" if off else ""
     return (f"{stuck} of the {falls} falls were a stuck robot (no reachable foothold, even "
-            f"without stability margin{tried}{hint}) re-placed where it stood (README, "
-            f"Candidates)")
+            f"without stability margin{tried}{hint}) re-placed where it stood "
+            f"(docs/robot-and-diagram.md)")

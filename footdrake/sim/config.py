@@ -23,7 +23,7 @@ class PlantConfig:
     kp: float = 40.0
     """Proportional gain of every joint's built-in PD actuator [N m / rad].  40 (with kd
     1.0) collided 10 % less than 20 (with 0.5) on the training terrains and succeeded as
-    often or more (docs/findings.md, "Stiffer joints")."""
+    often or more (CHANGELOG.md)."""
     kd: float = 1.0
     """Derivative gain [N m s / rad]."""
     friction: float = 1.0
@@ -83,7 +83,7 @@ class SimConfig:
     nearest_leg_angles), or "hold", the whole command held still (the experiment as
     reported before 2026-12-17's fourth run).  The default raised the success of proposed,
     lee2006 and ranking on the training terrains by 28 to 43 points and cut their missed
-    footholds from 11-16 per run to 1-2 (docs/findings.md, "Out of reach: the nearest pose")."""
+    footholds from 11-16 per run to 1-2 (CHANGELOG.md)."""
     settle_time: float = 0.32
     """Standing time before the first step and after a re-placement [s]."""
     check_period: float = 0.1
@@ -92,13 +92,13 @@ class SimConfig:
     """When no candidate is reachable even without stability margin, the planner tries the
     grid once more with its spacing scaled by this before the robot counts as stuck
     (planning/step_planner.candidates_with_recovery); 1 (the default, the experiment's)
-    does not.  2 cut proposed's falls by a fifth on the training terrains (README)."""
+    does not.  2 cut proposed's falls by a fifth on the training terrains (docs/findings.md)."""
     recovery_body_drop: float = RECOVERY_BODY_DROP
     """When no candidate is reachable even without stability margin, the planner lowers
     the body by half of this, then all of it [m], before the wider grid and before the
     robot counts as stuck; 0 does not (the experiment as reported before 2026-12-17).
     The default, 0.02, raised the success of proposed and lee2006 by 20 points on the
-    training terrains (docs/findings.md, "A lower body before giving up")."""
+    training terrains (CHANGELOG.md)."""
 
     recovery_turn: float = RECOVERY_TURN
     """When no candidate is reachable even without stability margin and with the body
@@ -106,8 +106,7 @@ class SimConfig:
     the goal first, before the wider grid and before the robot counts as stuck; 0 does not
     (planning/step_planner.candidates_with_recovery; the experiment as reported before
     2026-12-17's second run).  The default, 0.16, cut the falls of proposed, lee2006 and
-    ranking by 0.3 to 0.6 per run on the training terrains (docs/findings.md, "Turning before giving
-    up")."""
+    ranking by 0.3 to 0.6 per run on the training terrains (CHANGELOG.md)."""
 
     recovery_other_legs: bool = False
     """When the crawl's next leg has no reachable foothold even after the retries above,
@@ -117,7 +116,7 @@ class SimConfig:
     again does not hand off twice (planning/step_planner.candidates_for_some_leg).  False
     (the default, the experiment's) does not: on the training terrains it cut the falls
     of proposed, lee2006 and ranking by only 0.1 to 0.3 per run and moved no success rate
-    beyond the noise (docs/findings.md, "Another leg before giving up")."""
+    beyond the noise (docs/findings.md)."""
 
     recovery_stance_heading: bool = True
     """When no candidate is reachable even after the turns above, the planner turns the body
@@ -127,7 +126,7 @@ class SimConfig:
     counts as stuck (planning/step_planner.stance_headings); False does not (the experiment
     as reported before 2026-12-17's third run).  The default, on, raised the success of
     proposed, lee2006 and ranking by 5 to 8 points on the training terrains and cut their
-    falls (docs/findings.md, "The stance's own heading before giving up")."""
+    falls (CHANGELOG.md)."""
 
     body_start: str = "measured"
     """Where each step's body motion starts: "measured", the body pose the plant reports
@@ -137,8 +136,7 @@ class SimConfig:
     from the planned pose the IK corrects the drift within one knot, which once spun the
     body 58 degrees.  The default raised the success of proposed, lee2006 and ranking on
     the training terrains by 10 to 17 points and cut their falls to 0-0.07 per run
-    (planning/step_planner.step_start_pose; docs/findings.md, "Each step starts where the body
-    is")."""
+    (planning/step_planner.step_start_pose; CHANGELOG.md)."""
 
     MADE_BEFORE_IT_EXISTED = {"recovery_spacing_scale": 1.0, "recovery_body_drop": 0.0,
                               "recovery_turn": 0.0, "recovery_other_legs": False,
