@@ -114,6 +114,17 @@ def test_stuck_falls_example_splits_the_falls(tmp_path, cliff_terrain):
     assert [int(w.strip("/")) for w in rows["flat"][:5:2]] == [0, 0, 0], p.stdout
 
 
+def test_trace_failures_example_traces_each_fall(tmp_path, cliff_terrain):
+    # The cliff's stuck robot is re-placed within 4 s: a fall the trace must describe,
+    # with the step the planner had chosen and the joints' torques.
+    p = _run("trace_failures.py", "--terrain", cliff_terrain, "--policy", "nominal",
+             "--max-sim-time", "5", "--falls", "1", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "cliff / nominal / seed 0" in p.stdout and "fall at t = " in p.stdout, p.stdout
+    assert "joints: " in p.stdout and "N m" in p.stdout, p.stdout
+    assert p.stdout.count("fall at t = ") == 1, "--falls 1 describes one fall"
+
+
 def test_stuck_stances_example_diagnoses_the_stances(tmp_path, cliff_terrain):
     # At the cliff's edge the robot gets stuck within 4 s.
     p = _run("stuck_stances.py", "--terrains", cliff_terrain, "--policy", "nominal",
@@ -192,6 +203,7 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     bad["decision_latency.py"] += [("--time", 0)]
     bad["missed_footholds.py"] += [("--seeds", -1), ("--config", tmp_path / "missing.yaml")]
     bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
+    bad["trace_failures.py"] += [("--height", 0.5), ("--kind", "lava"), ("--falls", 0)]
     for name, cases in bad.items():
         for args in cases:
             p = _run(name, *args, cwd=tmp_path)

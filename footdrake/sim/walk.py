@@ -128,8 +128,12 @@ def run_walk(config: WalkConfig) -> dict:
     return simulate_walk(config).record
 
 
-def simulate_walk(config: WalkConfig) -> WalkOutcome:
+def simulate_walk(config: WalkConfig, on_start=None) -> WalkOutcome:
     """Walks one terrain with one policy (see run_walk), keeping diagnostics.
+
+    ``on_start(walk, simulator)``, if given, is called once the diagram is built and the
+    robot placed, before the first step: a place to attach a Simulator monitor that traces
+    the walk (examples/trace_failures.py).  It must not change the walk.
 
     The walk runs on one core: BLAS is limited to one thread for its duration.  The
     planner's matrix products are small, and OpenBLAS's worker threads would otherwise
@@ -138,7 +142,7 @@ def simulate_walk(config: WalkConfig) -> WalkOutcome:
     """
     with one_blas_thread():
         try:
-            return _simulate_walk(config)
+            return _simulate_walk(config, on_start)
         except PolicyChoiceError as e:
             if not is_plugin(config.policy):
                 raise  # a built-in policy broke the contract: an internal failure
@@ -156,7 +160,7 @@ def one_blas_thread():
     return threadpool_limits(limits=1, user_api="blas")
 
 
-def _simulate_walk(config: WalkConfig) -> WalkOutcome:
+def _simulate_walk(config: WalkConfig, on_start=None) -> WalkOutcome:
     terrain = resolve_terrain(config.terrain)
     sim = config.sim
     check_config(sim)  # a SimConfig read by yaml_load_typed skipped its sections' checks
@@ -179,6 +183,8 @@ def _simulate_walk(config: WalkConfig) -> WalkOutcome:
         walk.visualizer.StartRecording(False)
     if walk.visualizer is not None or config.keep_decisions:
         walk.planner.decisions = []  # a recording draws them (draw_decisions)
+    if on_start is not None:
+        on_start(walk, simulator)
     max_t = config.max_sim_time or default_max_sim_time(terrain, sim)
     bar = None
     if config.progress:
