@@ -542,3 +542,43 @@ def test_cli_output_into_a_closed_pipe_ends_without_a_traceback():
     err = proc.stderr.read().decode()
     proc.wait(timeout=60)
     assert "Traceback" not in err, f"a closed pipe produced a traceback:\n{err}"
+
+
+# --- the start stance on flat ground (terrain/start.py) --------------------------------------
+
+def _with_box(center, size, start=(0.0, 0.0), goal=(2.0, 0.0)):
+    return _doc(start=list(start), goal=list(goal),
+                boxes=[{"center": list(center), "size": list(size)}])
+
+
+@pytest.mark.parametrize("center, size", [
+    ((-0.1, 0.05, 0.165), (0.1, 0.1, 0.33)),   # a tall box under the hind feet
+    ((0.17, 0.0, 0.035), (0.05, 0.6, 0.07)),   # a step under the front feet
+    ((0.0, 0.14, 0.01), (0.5, 0.04, 0.02)),    # a low bar beside the body, within 4 cm
+])
+def test_a_start_not_on_flat_ground_is_refused_naming_start(center, size):
+    with pytest.raises(InputError) as err:
+        terrain_from_dict(_with_box(center, size), "t.json")
+    assert (err.value.source, err.value.field) == ("t.json", "start"), err.value
+    assert "flat" in err.value.message
+
+
+def test_a_start_on_a_platform_or_clear_of_boxes_is_accepted():
+    # A platform under the whole stance is flat ground; a box 5 cm beyond the region is fine.
+    terrain_from_dict(_with_box((0.0, 0.0, 0.075), (1.0, 1.0, 0.15)), "t.json")
+    terrain_from_dict(_with_box((0.24, 0.0, 0.03), (0.04, 0.6, 0.06)), "t.json")
+    # The region turns with the walking direction: a box ahead along +x is beside a robot
+    # that walks toward +y.
+    terrain_from_dict(_with_box((0.0, 0.17, 0.03), (0.6, 0.04, 0.06), goal=(2.0, 0.0)),
+                      "t.json")
+    with pytest.raises(InputError):
+        terrain_from_dict(_with_box((0.0, 0.17, 0.03), (0.6, 0.04, 0.06), goal=(0.0, 2.0)),
+                          "t.json")
+
+
+def test_cli_refuses_a_start_in_a_box(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(_with_box((-0.1, 0.05, 0.165), (0.1, 0.1, 0.33))))
+    r = _cli("walk", "--terrain", str(path), "--json", str(tmp_path / "w.json"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"{path}: start: " in r.stderr and not (tmp_path / "w.json").exists(), r.stderr

@@ -17,6 +17,7 @@ from footdrake.terrain.builtin import (
     terrain_summary,
 )
 from footdrake.terrain.io import save_terrain
+from footdrake.terrain.start import check_start
 from footdrake.terrain.terrain import Terrain
 
 
@@ -34,6 +35,7 @@ def run_terrain_command(args) -> int:
     if args.terrain_command == "generate":
         check_output_file("--out", args.out)
         terrain = generate_terrain(args.kind, getattr(args, "height", None), args.seed)
+        check_start(terrain, f"terrain generate {args.kind}")  # as loading it will
         with reported_as("--out", args.out):
             save_terrain(terrain, args.out)
         s = terrain_summary(terrain)

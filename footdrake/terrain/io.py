@@ -25,6 +25,7 @@ from footdrake.io import (
     load_json,
 )
 from footdrake.terrain.heightmap import MAP_MARGIN
+from footdrake.terrain.start import check_start
 from footdrake.terrain.terrain import Box, Terrain
 
 FORMAT = "footdrake-terrain/1"
@@ -150,7 +151,8 @@ def terrain_from_dict(d: Any, source: str) -> Terrain:
 
     Raises:
       InputError(source, field, message) for a wrong format, a missing or unknown key,
-      a non-finite number, a non-positive size, a malformed height grid, or start == goal.
+      a non-finite number, a non-positive size, a malformed height grid, start == goal,
+      or a start whose standing stance is not on flat ground (terrain/start.py).
     """
     source = str(source)
     check_format(source, d, FORMAT)
@@ -196,6 +198,7 @@ def terrain_from_dict(d: Any, source: str) -> Terrain:
     terrain = Terrain(name=name, start=start, goal=goal, boxes=tuple(boxes),
                       description=description, extras=extras)
     _check_extent(source, terrain, fields)
+    check_start(terrain, source)
     return terrain
 
 
