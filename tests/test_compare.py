@@ -25,7 +25,7 @@ def record(terrain="t", policy="proposed", seed=0, collisions=0, falls=0, reache
             "success": reached and falls == 0, "falls": falls, "collisions": collisions,
             "footholds": footholds, "failed_actions": failed, "distance_m": 2.0,
             "sim_time_s": 30.0, "wall_time_s": 5.0, "realtime_factor": 6.0,
-            "mean_speed_m_s": 0.067}
+            "mean_speed_m_s": 0.067, "gave_up": False}
 
 
 def test_paired_difference_has_the_textbook_values():

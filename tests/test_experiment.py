@@ -44,7 +44,7 @@ def rec(terrain, policy, seed, *, collisions=0, falls=0, footholds=20, success=N
         "reached_goal": reached_goal, "success": success, "falls": falls,
         "collisions": collisions, "footholds": footholds, "failed_actions": 0,
         "distance_m": 2.0, "sim_time_s": 100.0, "wall_time_s": 12.5,
-        "realtime_factor": 8.0, "mean_speed_m_s": 0.02,
+        "realtime_factor": 8.0, "mean_speed_m_s": 0.02, "gave_up": False,
     }
 
 
@@ -315,7 +315,7 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     from dataclasses import asdict, replace
 
     from footdrake.planning.heading import AvoidConfig
-    from footdrake.sim.config import SimConfig
+    from footdrake.sim.config import GiveUpConfig, SimConfig
 
     sim = SimConfig(crawl=replace(SimConfig().crawl, stride=0.1))
     out = tmp_path / "out"
@@ -328,8 +328,8 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     # Records written before the SimConfig was recorded were made with the defaults of
     # their day: without the lower body of recovery_body_drop, the turns of recovery_turn,
     # the stance's heading of recovery_stance_heading, ik_fallback's nearest pose,
-    # body_start's measured pose and avoid's heading around high steps, whose defaults
-    # came later.
+    # body_start's measured pose, avoid's heading around high steps and give_up's early
+    # end, whose defaults came later.
     out2 = tmp_path / "out2"
     _eval(out2)
 
@@ -343,7 +343,8 @@ def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path,
     fake_sim.clear()
     _eval(out2, sim=SimConfig(recovery_body_drop=0.0, recovery_turn=0.0,
                               recovery_stance_heading=False, ik_fallback="hold",
-                              body_start="planned", avoid=AvoidConfig(step_height=0.0)))
+                              body_start="planned", avoid=AvoidConfig(step_height=0.0),
+                              give_up=GiveUpConfig(replacements=0)))
     assert fake_sim == [], "an old record without 'sim' counts as made with the defaults"
     for other in (sim, SimConfig()):
         with pytest.raises(InputError, match="config.sim"):

@@ -2,6 +2,8 @@
 way to the goal on hand-made maps, the built-in terrains left alone, and the planner's
 turn."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -53,8 +55,12 @@ def test_a_step_too_high_blocks_the_cells_on_both_sides_of_its_edge():
 
 
 def test_the_built_in_terrains_have_no_step_too_high_so_their_walks_are_unchanged():
+    # The paper's four and the step-like training families (not the rough set, nor the
+    # height-knob families, whose obstacles are high by design).
     sim = SimConfig()
     for name in builtin_names():
+        if name.startswith("rough") or re.match(r"^train_[a-z]+_[\d.]+cm_\d+$", name):
+            continue
         for seed in range(5):
             hm = sim.perception.perceive(resolve_terrain(name), seed)
             assert not blocked_cells(hm, sim.avoid.step_height).any(), \

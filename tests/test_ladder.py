@@ -34,7 +34,7 @@ def fake_walks(monkeypatch):
                 "reached_goal": True, "success": not fail, "falls": int(fail),
                 "collisions": 2 if high else 1, "footholds": 30, "failed_actions": 0,
                 "distance_m": 1.6, "sim_time_s": 30.0, "wall_time_s": 3.0,
-                "realtime_factor": 10.0, "mean_speed_m_s": 0.05}
+                "realtime_factor": 10.0, "mean_speed_m_s": 0.05, "gave_up": False}
 
     from footdrake.sim.walk import WalkConfig
 

@@ -281,3 +281,39 @@ def test_each_step_starts_from_the_body_pose_the_plant_measures():
     for _, _, before, plan in step_starts(replace(cfg, body_start="planned")):
         np.testing.assert_array_equal(plan.p_WB_start, before.p_WB_step)
         np.testing.assert_array_equal(plan.rpy_start, before.rpy_step)
+
+
+# --- giving up (SimConfig.give_up) ------------------------------------------------------------
+
+def test_gives_up_after_k_replacements_within_t_seconds_without_progress():
+    from footdrake.sim.config import GiveUpConfig, gives_up
+
+    cfg = GiveUpConfig(replacements=3, within=20.0, progress=0.05)
+    assert not gives_up([(1.0, 0.3), (5.0, 0.31)], cfg), "two re-placements are not three"
+    assert gives_up([(1.0, 0.3), (5.0, 0.31), (9.0, 0.33)], cfg)
+    assert not gives_up([(1.0, 0.3), (5.0, 0.31), (22.0, 0.31)], cfg), "spread over 21 s"
+    assert not gives_up([(1.0, 0.3), (5.0, 0.36), (9.0, 0.40)], cfg), "10 cm of progress"
+    assert gives_up([(1.0, 0.3), (5.0, 0.2), (9.0, 0.1)], cfg), "going backwards is none"
+    # Only the last three count: a walk that progressed between old falls still gives up.
+    assert gives_up([(0.0, 0.0), (2.0, 0.5), (3.0, 0.5), (4.0, 0.51)], cfg)
+    assert not gives_up([(1.0, 0.3)] * 10, GiveUpConfig(replacements=0)), "0 never gives up"
+
+
+@pytest.mark.integration
+def test_a_walk_stuck_at_a_cliff_gives_up_and_says_so(run_cli, tmp_path, cliff_terrain):
+    out = tmp_path / "walk.json"
+    p = run_cli("walk", "--terrain", cliff_terrain, "--policy", "nominal", "--max-sim-time",
+                "30", "--json", out, "--no-progress")
+    assert p.returncode == 0, p.stderr
+    record = json.loads(out.read_text())
+    assert record["gave_up"] and not record["reached_goal"] and not record["success"], record
+    assert 3 <= record["falls"] <= 5, f"three re-placements on the spot end it: {record}"
+    assert record["sim_time_s"] < 15, "it ended long before max_sim_time"
+    assert "gave up at" in p.stderr, p.stderr
+    # Turned off, the same walk goes on to its time limit.
+    cfg = tmp_path / "never.yaml"
+    cfg.write_text("give_up: {replacements: 0}\n")
+    p = run_cli("walk", "--terrain", cliff_terrain, "--policy", "nominal", "--max-sim-time",
+                "12", "--json", out, "--config", cfg, "--no-progress")
+    record = json.loads(out.read_text())
+    assert p.returncode == 0 and not record["gave_up"] and record["sim_time_s"] >= 11.9, record

@@ -19,7 +19,7 @@ from pathlib import Path
 from footdrake.errors import InputError
 from footdrake.experiment.summary import read_runs_csv
 from footdrake.io import load_json
-from footdrake.sim.record import RECORD_KEYS, record_problem
+from footdrake.sim.record import RECORD_KEYS, record_problem, with_gave_up
 
 COMPARE_FORMAT = "footdrake-compare/1"
 
@@ -71,7 +71,9 @@ def load_records(path: str | os.PathLike) -> list[dict]:
         src = src / ("runs.csv" if csv_only else "runs.json")
     doc = read_runs_csv(src) if src.suffix == ".csv" else load_json(src)
     records = [doc] if isinstance(doc, dict) else doc
-    if not isinstance(records, list):
+    if isinstance(records, list):
+        records = [with_gave_up(r) for r in records]
+    else:
         raise InputError(str(src), "file", "expected a list of run records or one record")
     for i, r in enumerate(records):
         where = f"[{i}]" if isinstance(doc, list) else "record"

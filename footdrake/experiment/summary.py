@@ -260,21 +260,24 @@ def read_runs_csv(path: str | os.PathLike) -> list[dict]:
         raise InputError(src, "file", "no such file") from None
     except (OSError, UnicodeDecodeError, csv.Error) as e:
         raise InputError(src, "file", f"not a readable CSV file: {e}") from None
-    if not rows or tuple(rows[0]) != RECORD_KEYS:
+    # A runs.csv written before walks could give up has every column but gave_up.
+    legacy = tuple(k for k in RECORD_KEYS if k != "gave_up")
+    if not rows or tuple(rows[0]) not in (RECORD_KEYS, legacy):
         raise InputError(src, "header", f"expected the columns {', '.join(RECORD_KEYS)}")
+    columns = tuple(rows[0])
     records = []
     for line, row in enumerate(rows[1:], start=2):
-        if len(row) != len(RECORD_KEYS):
-            raise InputError(src, f"line {line}", f"expected {len(RECORD_KEYS)} cells, got "
+        if len(row) != len(columns):
+            raise InputError(src, f"line {line}", f"expected {len(columns)} cells, got "
                                                   f"{len(row)}")
-        record = {}
-        for key, cell in zip(RECORD_KEYS, row, strict=True):
+        record = {"gave_up": False} if columns == legacy else {}
+        for key, cell in zip(columns, row, strict=True):
             try:
                 record[key] = _csv_parse(key, cell)
             except ValueError:
                 raise InputError(src, f"line {line}.{key}", f"not a valid value: {cell!r}") \
                     from None
-        records.append(record)
+        records.append({k: record[k] for k in RECORD_KEYS})
     return records
 
 

@@ -32,6 +32,12 @@ def run_walk_command(args) -> int:
         # or a run that never moves (a start across a step edge) looks like one that tips.
         print(f"footdrake: note: {stuck_note(outcome.stuck_replacements, record['falls'], sim)}",
               file=sys.stderr)
+    if record["gave_up"]:
+        g = sim.give_up
+        print(f"footdrake: note: gave up at {record['sim_time_s']:g} s: {g.replacements} "
+              f"re-placements within {g.within:g} s and less than {g.progress:g} m of "
+              f"progress (give_up in a --config file sets when; replacements: 0 never)",
+              file=sys.stderr)
     if args.json:
         with reported_as("--json", args.json):
             atomic_write_json(args.json, record)

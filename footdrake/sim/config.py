@@ -55,6 +55,40 @@ class StartConfig:
 
 
 @dataclass
+class GiveUpConfig:
+    """When a walk that makes no progress ends early, as a person would stop it.
+
+    At a re-placement (a fall, or a stuck robot), the walk gives up when it is the
+    ``replacements``-th within ``within`` seconds and the body has advanced less than
+    ``progress`` metres toward the goal since the first of them.  The run's record then
+    says ``gave_up``; it did not reach the goal and its falls stay counted.  The defaults
+    stop a robot re-placed three times within 20 s on the same 5 cm; no run of the
+    experiment on terrain1-4 gives up with them (docs/results.md).  ``replacements: 0``
+    never gives up.
+    """
+
+    replacements: int = 3
+    within: float = 20.0
+    """[s]"""
+    progress: float = 0.05
+    """[m]"""
+
+    def __post_init__(self):
+        check_ranges(self, {"replacements": (0, 1000), "within": (0, 1e4, "open"),
+                            "progress": (0, 100)})
+
+
+def gives_up(replacements: list[tuple[float, float]], config: GiveUpConfig) -> bool:
+    """Whether a walk whose re-placements so far were at ``replacements``, (time [s],
+    progress [m]) each, the last one just now, gives up (GiveUpConfig)."""
+    k = int(config.replacements)
+    if k < 1 or len(replacements) < k:
+        return False
+    (t0, p0), (t1, p1) = replacements[-k], replacements[-1]
+    return t1 - t0 <= config.within and p1 - p0 < config.progress
+
+
+@dataclass
 class SimConfig:
     """Everything that defines a walk besides terrain, policy and seed."""
 
@@ -64,6 +98,8 @@ class SimConfig:
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     start: StartConfig = field(default_factory=StartConfig)
+    give_up: GiveUpConfig = field(default_factory=GiveUpConfig)
+    """When a walk that makes no progress ends early (GiveUpConfig)."""
     avoid: AvoidConfig = field(default_factory=AvoidConfig)
     """Heading around steps too high to climb, beyond the paper (planning/heading.py):
     where the perceived map shows a step higher than 5 cm in the way to the goal, the
@@ -142,10 +178,12 @@ class SimConfig:
                               "recovery_turn": 0.0, "recovery_other_legs": False,
                               "recovery_stance_heading": False, "ik_fallback": "hold",
                               "body_start": "planned",
+                              "give_up": {**dataclasses.asdict(GiveUpConfig()),
+                                          "replacements": 0},
                               "avoid": {**dataclasses.asdict(AvoidConfig()), "step_height": 0.0}}
     """What a run record that lacks one of these settings was made with: the behaviour
     before the setting existed, which is not (recovery_body_drop, recovery_turn,
-    recovery_stance_heading, ik_fallback, body_start, avoid) or need not stay
+    recovery_stance_heading, ik_fallback, body_start, avoid, give_up) or need not stay
     (recovery_spacing_scale, recovery_other_legs) its default (experiment/evaluate.py
     reads it)."""
 

@@ -10,6 +10,7 @@ RECORD_KEYS = (
     "seed",
     "reached_goal",
     "success",
+    "gave_up",
     "falls",
     "collisions",
     "footholds",
@@ -24,7 +25,7 @@ RECORD_KEYS = (
 # The keys by type (the rest are numbers): record_problem checks them, and
 # experiment.summary.read_runs_csv reads a runs.csv's cells back by them.
 TEXT_KEYS = ("terrain", "policy")
-BOOL_KEYS = ("reached_goal", "success")
+BOOL_KEYS = ("reached_goal", "success", "gave_up")
 _COUNTS = ("falls", "collisions", "footholds", "failed_actions")
 INT_KEYS = ("seed",) + _COUNTS
 _TIMES = ("sim_time_s", "wall_time_s")
@@ -46,6 +47,8 @@ def record_problem(record: dict) -> tuple[str, str] | None:
             return key, f"expected a non-negative integer, got {v!r}"
     if record["success"] != (record["reached_goal"] and record["falls"] == 0):
         return "success", "must be reached_goal and no falls"
+    if record["gave_up"] and (record["reached_goal"] or record["falls"] == 0):
+        return "gave_up", "a walk gives up only after falls, and before the goal"
     for key in ("distance_m", "mean_speed_m_s") + _TIMES:
         if not is_finite_json_number(record[key]):
             return key, f"expected a finite number, got {record[key]!r}"
@@ -56,3 +59,12 @@ def record_problem(record: dict) -> tuple[str, str] | None:
     if rtf is not None and not (is_finite_json_number(rtf) and rtf >= 0):
         return "realtime_factor", f"expected a finite number >= 0 or null, got {rtf!r}"
     return None
+
+
+def with_gave_up(record):
+    """A record made before walks could give up (SimConfig.give_up) lacks ``gave_up``:
+    it walked to its end, so it is read with ``gave_up`` false.  Others are returned as
+    they are."""
+    if isinstance(record, dict) and "gave_up" not in record:
+        record = {**record, "gave_up": False}
+    return record

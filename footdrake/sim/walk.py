@@ -20,7 +20,7 @@ from footdrake.errors import check_config, check_ranges
 from footdrake.monitor.events import CHANNELS
 from footdrake.planning.policy import PolicyChoiceError
 from footdrake.planning.registry import is_plugin, make_policy, plugin_error, policy_label
-from footdrake.sim.config import SimConfig
+from footdrake.sim.config import SimConfig, gives_up
 from footdrake.sim.diagram import (
     MakeWalkDiagram,
     WalkDiagram,
@@ -195,6 +195,8 @@ def _simulate_walk(config: WalkConfig, on_start=None) -> WalkOutcome:
                    "{n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]")
     start_progress = float(terrain.progress(xy))
     reached = False
+    gave_up = False
+    replacements: list[tuple[float, float]] = []  # (time, progress) of each re-placement
     stuck_replacements = 0
     wall0 = time.perf_counter()
     try:
@@ -214,6 +216,13 @@ def _simulate_walk(config: WalkConfig, on_start=None) -> WalkOutcome:
             stuck = walk.planner.get_planner_state(walk.planner.GetMyContextFromRoot(context)).stuck
             if fallen or stuck:
                 stuck_replacements += int(stuck and not fallen)
+                replacements.append((t, float(terrain.progress(body_xy(walk, context)))))
+                if gives_up(replacements, sim.give_up):
+                    gave_up = True
+                    if stuck and not fallen:  # counted as the fall it is, as a re-placement
+                        walk.monitor.reset_after_fall(
+                            walk.monitor.GetMyMutableContextFromRoot(context), count_fall=True)
+                    break
                 replace_after_fall(walk, simulator, goal, stuck=stuck and not fallen)
         wall = time.perf_counter() - wall0
     finally:
@@ -235,6 +244,7 @@ def _simulate_walk(config: WalkConfig, on_start=None) -> WalkOutcome:
         "seed": int(config.seed),
         "reached_goal": bool(reached),
         "success": bool(reached and ms.falls == 0),
+        "gave_up": gave_up,
         "falls": int(ms.falls),
         "collisions": int(ms.collisions),
         "footholds": int(ps.footholds),
