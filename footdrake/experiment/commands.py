@@ -14,8 +14,8 @@ from footdrake.io import (
     check_output_file,
     config_option,
     first_difference,
-    reported_as,
 )
+from footdrake.lock import output_lock
 from footdrake.sim.config import SimConfig
 from footdrake.terrain.builtin import ROUGH_NAMES
 
@@ -137,18 +137,23 @@ def run_reproduce_command(args) -> int:
     same ``--out`` reuses demos.json and model.json if present, once they are checked to
     have been made with these settings, and resumes the evaluation (see ``evaluate``).
     """
-    from footdrake.experts.collect import collect_oracle_demonstrations
-    from footdrake.experts.io import load_demos, save_demos
-    from footdrake.learning.commands import summary_lines
-    from footdrake.learning.model import TrainConfig, load_model, save_model, train
-    from footdrake.terrain.builtin import resolve_terrain, training_terrain_names
+    from footdrake.learning.model import TrainConfig
 
     sim = config_option(SimConfig, getattr(args, "config", None))
     train_config = config_option(TrainConfig, getattr(args, "train_config", None))
     out = Path(args.out)
     check_output_dir("--out", out)
-    with reported_as("--out", out):
-        out.mkdir(parents=True, exist_ok=True)
+    with output_lock("--out", out):  # one writer per folder, for every stage
+        return _reproduce(args, out, sim, train_config)
+
+
+def _reproduce(args, out: Path, sim: SimConfig, train_config) -> int:
+    from footdrake.experts.collect import collect_oracle_demonstrations
+    from footdrake.experts.io import load_demos, save_demos
+    from footdrake.learning.commands import summary_lines
+    from footdrake.learning.model import load_model, save_model, train
+    from footdrake.terrain.builtin import resolve_terrain, training_terrain_names
+
     demos_path, model_path = out / "demos.json", out / "model.json"
     progress = not args.no_progress
     t_start = time.perf_counter()

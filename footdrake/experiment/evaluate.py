@@ -40,6 +40,7 @@ from footdrake.io import (
     load_json,
     reported_as,
 )
+from footdrake.lock import output_lock
 from footdrake.planning.registry import (
     LEARNED_POLICIES,
     check_policy,
@@ -333,30 +334,31 @@ def evaluate(
     check_output_dir("--out", out_dir)
     check_output_dir("--html-dir", html_dir)
     specs = plan_runs(terrains, policies, runs, seed)
-    grid = run_grid(specs, model=model, jobs=jobs, html_dir=html_dir, out_dir=out_dir,
-                    max_sim_time=max_sim_time, progress=progress, sim=sim)
-    ordered = grid.records
-    out = Path(out_dir)
-    _check_terrain_names(specs, ordered)
-    summary = {
-        "config": {
-            "format": SUMMARY_FORMAT,
-            "terrains": terrains,
-            "policies": policies,
-            "runs": int(runs),
-            "seed": int(seed),
-            "model": None if model is None else str(model),
-            "model_sha256": grid.model_sha256,
-            "terrain_sha256": {t: h for t, h in grid.terrain_sha256.items() if h is not None},
-            "max_sim_time": max_sim_time,
-            "sim": sim_dict,
-            "footdrake_version": footdrake.__version__,
-        },
-        "rows": summarize(ordered),
-    }
-    with reported_as("--out", out):
-        write_outputs(ordered, summary, out)
-    return summary
+    with output_lock("--out", out_dir):  # one writer per folder
+        grid = run_grid(specs, model=model, jobs=jobs, html_dir=html_dir, out_dir=out_dir,
+                        max_sim_time=max_sim_time, progress=progress, sim=sim)
+        ordered = grid.records
+        out = Path(out_dir)
+        _check_terrain_names(specs, ordered)
+        summary = {
+            "config": {
+                "format": SUMMARY_FORMAT,
+                "terrains": terrains,
+                "policies": policies,
+                "runs": int(runs),
+                "seed": int(seed),
+                "model": None if model is None else str(model),
+                "model_sha256": grid.model_sha256,
+                "terrain_sha256": {t: h for t, h in grid.terrain_sha256.items() if h is not None},
+                "max_sim_time": max_sim_time,
+                "sim": sim_dict,
+                "footdrake_version": footdrake.__version__,
+            },
+            "rows": summarize(ordered),
+        }
+        with reported_as("--out", out):
+            write_outputs(ordered, summary, out)
+        return summary
 
 
 @dataclass(frozen=True)

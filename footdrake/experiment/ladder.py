@@ -31,6 +31,7 @@ from footdrake.errors import InputError
 from footdrake.experiment.evaluate import RunSpec, run_grid
 from footdrake.experiment.summary import _csv_value, policy_header
 from footdrake.io import atomic_write_bytes, atomic_write_json, atomic_write_text, load_json
+from footdrake.lock import output_lock
 from footdrake.planning.registry import check_policy, policy_label
 from footdrake.sim.record import RECORD_KEYS
 from footdrake.terrain.families import (
@@ -146,12 +147,21 @@ def ladder(
     Returns the summary written to ladder.json: ``{"format", "config", "rows"}``; it does
     not depend on ``jobs`` or the order the runs finished in.
     """
-    from footdrake.io import check_output_dir, reported_as
+    from footdrake.io import check_output_dir
 
     policies = [str(p) for p in policies]
     kinds = [str(k) for k in kinds]
     check_output_dir("--out", out_dir)
     cells = plan_ladder(out_dir, policies, kinds, heights, runs, seed)
+    with output_lock("--out", out_dir):
+        return _ladder(out_dir, cells, policies, kinds, runs, seed, jobs, model, max_sim_time,
+                       progress, sim)
+
+
+def _ladder(out_dir, cells, policies, kinds, runs, seed, jobs, model, max_sim_time, progress,
+            sim) -> dict:
+    from footdrake.io import reported_as
+
     with reported_as("--out", out_dir):
         write_ladder_terrains(cells)
     grid = run_grid([c.spec for c in cells], model=model, jobs=jobs, out_dir=out_dir,
