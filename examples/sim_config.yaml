@@ -43,6 +43,19 @@ avoid:                      # heading around steps too high to climb (planning/h
   half_width: 0.16          # how far the body centre keeps from such a step
   max_offset: 1.0           # the farthest from the goal's direction it heads [rad]
   offset_step: 0.1          # the spacing of the headings tried [rad]
+faults:                     # what else goes wrong, unknown to the planner (sim/faults.py)
+  payload_mass: 0.0         # a payload welded to the body [kg]
+  payload_offset: [0.0, 0.0, 0.0]  # where, in the body frame from its centre [m]
+  leg_gain_scale: [1.0, 1.0, 1.0, 1.0]  # PD gain factor of each leg, LF RF LH RH
+  perception_bias: 0.0      # added to every perceived height [m]
+  push_force: [0.0, 0.0, 0.0]  # force on the body during a push, world frame [N]
+  push_duration: 0.2        # [s]
+  push_period: 0.0          # from one push to the next [s] (0: no pushes)
+  push_start: 5.0           # the first push [s]
+give_up:                    # end a walk that makes no progress
+  replacements: 3           # at the this-many-th re-placement within `within` (0: never)
+  within: 20.0              # [s]
+  progress: 0.05            # with less progress than this since the first of them [m]
 ik_period: 0.04             # IK knot spacing
 ik_solver: nlopt            # nlopt | snopt
 ik_fallback: nearest        # where IK fails: nearest (each leg as near its target as it goes) | hold

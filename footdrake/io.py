@@ -179,7 +179,8 @@ def config_from_json(cls, obj: Any, source: str, field: str, *, numbers_as_text:
 
     Unknown keys are errors and missing keys take the dataclass's defaults; each value must
     have its default's type (a bool, an integer, a string, a finite number for a float
-    field, an object for a nested config such as a SimConfig's sections).  With
+    field, a list of finite numbers for a list field, an object for a nested config such
+    as a SimConfig's sections).  With
     ``numbers_as_text`` a float field also takes text that reads as a number, as Drake's
     ``yaml_load_typed`` does (YAML 1.1 reads ``1e-3`` as text).  The dataclass's own range
     checks (errors.check_ranges) then run.  Every problem is an InputError naming the file
@@ -199,6 +200,13 @@ def config_from_json(cls, obj: Any, source: str, field: str, *, numbers_as_text:
         if dataclasses.is_dataclass(default):
             kwargs[key] = config_from_json(type(default), v, source, where,
                                            numbers_as_text=numbers_as_text)
+            continue
+        if isinstance(default, list):  # a list of numbers (SimConfig.faults' vectors)
+            if not isinstance(v, list):
+                raise InputError(source, where, f"expected a list of numbers, got "
+                                                f"{describe_json_value(v)}")
+            kwargs[key] = [_config_value(float, x, source, f"{where}[{i}]", numbers_as_text)
+                           for i, x in enumerate(v)]
             continue
         kwargs[key] = _config_value(type(default), v, source, where, numbers_as_text)
     try:

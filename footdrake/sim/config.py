@@ -10,6 +10,7 @@ from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
 from footdrake.planning.heading import AvoidConfig
 from footdrake.planning.step_planner import BODY_STARTS, RECOVERY_BODY_DROP, RECOVERY_TURN
+from footdrake.sim.faults import FaultConfig
 from footdrake.terrain.heightmap import PerceptionConfig
 
 
@@ -27,6 +28,9 @@ class PlantConfig:
     kd: float = 1.0
     """Derivative gain [N m s / rad]."""
     friction: float = 1.0
+    """Coulomb friction coefficient between the robot and the terrain.  Drake combines
+    the two geometries' coefficients (2 m1 m2 / (m1 + m2)); the robot's are 1, so the
+    terrain gets f / (2 - f) and the pair has f (terrain/scene.AddTerrain)."""
 
     DISCRETE_CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")
     """Drake's discrete contact approximations the walk accepts (TAMSI is deprecated)."""
@@ -36,7 +40,7 @@ class PlantConfig:
 
     def __post_init__(self):
         check_ranges(self, {"time_step": (0, 0.01, "open"), "kp": (0, 1e4, "open"),
-                            "kd": (0, 1e3), "friction": (0, 10, "open")})
+                            "kd": (0, 1e3), "friction": (0, 1.9)})
         check_choice(self, "discrete_contact_approximation", self.DISCRETE_CONTACT_APPROXIMATIONS)
         check_choice(self, "contact_model", self.CONTACT_MODELS)
 
@@ -98,6 +102,9 @@ class SimConfig:
     perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
     start: StartConfig = field(default_factory=StartConfig)
+    faults: FaultConfig = field(default_factory=FaultConfig)
+    """A payload, a weak leg, a perception bias and pushes (sim/faults.py); none by
+    default."""
     give_up: GiveUpConfig = field(default_factory=GiveUpConfig)
     """When a walk that makes no progress ends early (GiveUpConfig)."""
     avoid: AvoidConfig = field(default_factory=AvoidConfig)

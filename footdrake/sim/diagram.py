@@ -35,18 +35,24 @@ from footdrake.robot.model import (
     urdf_path,
 )
 from footdrake.sim.config import PlantConfig, SimConfig
+from footdrake.sim.fault_systems import AddBodyPush, add_payload
+from footdrake.sim.faults import FaultConfig, leg_gain_scale
 from footdrake.terrain.heightmap import HeightMap
 from footdrake.terrain.scene import AddTerrain
 from footdrake.terrain.terrain import Terrain
 
 
-def AddQuadruped(plant, config: PlantConfig):
-    """Adds models/quadruped.urdf with PD gains on every actuator; returns the model."""
+def AddQuadruped(plant, config: PlantConfig, faults: FaultConfig | None = None):
+    """Adds models/quadruped.urdf with PD gains on every actuator, and the payload and weak
+    legs of ``faults`` if any; returns the model."""
+    faults = faults or FaultConfig()
     (model,) = Parser(plant).AddModels(str(urdf_path()))
     # Gains must be set before Finalize, iterating all actuators (DESIGN.md section 6).
     for index in plant.GetJointActuatorIndices():
-        plant.get_joint_actuator(index).set_controller_gains(
-            PdControllerGains(p=config.kp, d=config.kd))
+        actuator = plant.get_joint_actuator(index)
+        k = leg_gain_scale(faults, actuator.joint().name())
+        actuator.set_controller_gains(PdControllerGains(p=k * config.kp, d=k * config.kd))
+    add_payload(plant, model, faults)
     return model
 
 
@@ -174,9 +180,10 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
                              discrete_contact_approximation=pc.discrete_contact_approximation,
                              contact_model=pc.contact_model), builder)
     plant.set_name("plant")
-    terrain_ids = AddTerrain(plant, terrain)
-    model = AddQuadruped(plant, pc)
+    terrain_ids = AddTerrain(plant, terrain, pc.friction)
+    model = AddQuadruped(plant, pc, config.faults)
     plant.Finalize()
+    AddBodyPush(builder, plant, model, config.faults)
     problem = PlanningProblem.for_walk(config, height_map, goal_xy)
     planner = builder.AddNamedSystem(
         "foothold_planner",

@@ -28,6 +28,7 @@ from footdrake.sim.diagram import (
     set_walk_pose,
     standing_pose,
 )
+from footdrake.sim.faults import biased
 from footdrake.terrain.builtin import resolve_terrain
 from footdrake.terrain.terrain import Terrain
 
@@ -165,7 +166,7 @@ def _simulate_walk(config: WalkConfig, on_start=None) -> WalkOutcome:
     sim = config.sim
     check_config(sim)  # a SimConfig read by yaml_load_typed skipped its sections' checks
     policy = make_policy(config.policy, terrain=terrain, model_path=config.model, sim=sim)
-    height_map = sim.perception.perceive(terrain, config.seed)
+    height_map = biased(sim.perception.perceive(terrain, config.seed), sim.faults)
     xy, yaw = start_pose_from_seed(terrain, config.seed, sim)
     pose = standing_pose(terrain, xy, yaw, sim)
     goal = np.asarray(terrain.goal, float)

@@ -33,13 +33,15 @@ def height_colour(height: float) -> np.ndarray:
     return np.append(rgb, 1.0)
 
 
-def AddTerrain(plant: MultibodyPlant, terrain: Terrain) -> list[GeometryId]:  # noqa: N802
+def AddTerrain(plant: MultibodyPlant, terrain: Terrain,  # noqa: N802
+               friction: float = FRICTION[0]) -> list[GeometryId]:
     """Registers the terrain on ``plant``'s world body, before ``Finalize()``.
 
     The ground is a large box whose top face is z = 0 (collision: 1 m thick, 5 m beyond the
     terrain on every side; visual: a thin slab 1 m beyond it); every terrain box is
-    collision and visual geometry, coloured by its height.  All have Coulomb friction
-    ``FRICTION``.
+    collision and visual geometry, coloured by its height.  ``friction`` is the Coulomb
+    coefficient between the robot (whose geometries have 1) and the terrain: Drake
+    combines two coefficients as 2 m1 m2 / (m1 + m2), so the terrain gets f / (2 - f).
 
     The ground is deliberately not a HalfSpace: FCL builds the anchored broadphase tree by
     sorting AABB centres, and a half-space's infinite AABB has NaN centres, which made
@@ -51,7 +53,8 @@ def AddTerrain(plant: MultibodyPlant, terrain: Terrain) -> list[GeometryId]:  # 
       monitor tells terrain from robot.
     """
     world = plant.world_body()
-    friction = CoulombFriction(*FRICTION)
+    mu = float(friction) / (2.0 - float(friction))  # the pair with the robot's 1 gives f
+    friction = CoulombFriction(mu, mu)
     ids = [_register_ground(plant, terrain, GROUND_COLLISION_MARGIN, GROUND_COLLISION_THICKNESS,
                             "terrain_ground", friction=friction)]
     _register_ground(plant, terrain, 1.0, _GROUND_VISUAL_THICKNESS, "terrain_ground_visual",
