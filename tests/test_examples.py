@@ -204,6 +204,8 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     bad["missed_footholds.py"] += [("--seeds", -1), ("--config", tmp_path / "missing.yaml")]
     bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
     bad["trace_failures.py"] += [("--height", 0.5), ("--kind", "lava"), ("--falls", 0)]
+    bad["robustness.py"] += [("--out", tmp_path / "r", "--runs", 0),
+                             ("--out", tmp_path / "r", "--conditions", "nope")]
     for name, cases in bad.items():
         for args in cases:
             p = _run(name, *args, cwd=tmp_path)
