@@ -61,6 +61,17 @@ def positive_int(text: str) -> int:
     return v
 
 
+def _add_parallel_options(parser, jobs: int) -> None:
+    """``--jobs N | --cluster local:N | --scheduler ADDRESS`` (experiment/cluster.py)."""
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument("--jobs", type=positive_int, default=jobs,
+                   help=f"parallel local worker processes (default {jobs})")
+    g.add_argument("--cluster", default=None, metavar="local:N",
+                   help="start a Dask LocalCluster of N worker processes for the runs")
+    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on a running Dask scheduler, e.g. tcp://host:8786")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="footdrake", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"footdrake {__version__}")
@@ -128,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--policies", nargs="+", default=["proposed", "lee2006"], help=_POLICY_HELP)
     e.add_argument("--runs", type=positive_int, default=10)
     e.add_argument("--seed", type=nonneg_int, default=0, help="run k uses seed SEED + k")
-    e.add_argument("--jobs", type=positive_int, default=1)
+    _add_parallel_options(e, jobs=1)
     e.add_argument("--html-dir", default=None)
     e.add_argument("--max-sim-time", type=positive_float, default=None)
     e.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
@@ -137,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("reproduce", help="the paper's whole protocol: demos, train, evaluate")
     r.add_argument("--out", required=True)
-    r.add_argument("--jobs", type=positive_int, default=2)
+    _add_parallel_options(r, jobs=2)
     r.add_argument("--runs", type=positive_int, default=10)
     r.add_argument("--config", default=None,
                    help="YAML SimConfig for every stage: the demonstrations' crawl, "
@@ -171,7 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="runs per policy, kind and height; run k walks its own terrain")
     la.add_argument("--seed", type=nonneg_int, default=0,
                     help="run k walks the terrain of seed 1000 + SEED + k with seed SEED + k")
-    la.add_argument("--jobs", type=positive_int, default=1)
+    _add_parallel_options(la, jobs=1)
     la.add_argument("--model", default=None)
     la.add_argument("--max-sim-time", type=positive_float, default=None)
     la.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)

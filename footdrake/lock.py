@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import socket
 import sys
 import time
@@ -57,7 +58,7 @@ def output_lock(option: str, folder: str | os.PathLike):
     """Holds ``folder``'s lock while the block runs (the folder is made if missing).
 
     Raises InputError(option, folder, ...) naming the holder's process id when another
-    running process holds it.  A folder made here that is still empty at the end is
+    running process holds it.  A folder made here that holds no file at the end is
     removed again.
     """
     folder = Path(folder)
@@ -110,7 +111,8 @@ def output_lock(option: str, folder: str | os.PathLike):
         if (_holder(path) or {}).get("pid") == mine["pid"]:
             with contextlib.suppress(FileNotFoundError):
                 path.unlink()
-        if created:
-            # A command refused before it wrote anything leaves no folder behind.
+        if created and not any(p.is_file() for p in folder.rglob("*")):
+            # A command refused before it wrote anything leaves no folder behind (nor the
+            # empty runs/ folder it made for its records).
             with contextlib.suppress(OSError):
-                folder.rmdir()  # only if empty
+                shutil.rmtree(folder)

@@ -7,6 +7,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from footdrake.errors import InputError
+from footdrake.experiment.cluster import cluster_option
 from footdrake.experiment.evaluate import OUTPUT_FILES, TEST_TERRAINS, evaluate
 from footdrake.io import (
     atomic_write_json,
@@ -42,6 +43,7 @@ def run_evaluate_command(args) -> int:
         max_sim_time=args.max_sim_time,
         progress=not args.no_progress,
         sim=config_option(SimConfig, args.config),
+        cluster=cluster_option(args),
     )
     out = Path(args.out)
     print((out / "tables.md").read_text(encoding="utf-8"), end="")
@@ -70,6 +72,7 @@ def run_ladder_command(args) -> int:
         max_sim_time=args.max_sim_time,
         progress=not args.no_progress,
         sim=config_option(SimConfig, args.config),
+        cluster=cluster_option(args),
     )
     out = Path(args.out)
     text = (out / "ladder.md").read_text(encoding="utf-8")
@@ -143,11 +146,12 @@ def run_reproduce_command(args) -> int:
     train_config = config_option(TrainConfig, getattr(args, "train_config", None))
     out = Path(args.out)
     check_output_dir("--out", out)
+    cluster = cluster_option(args)  # a bad --cluster fails now, not after the training
     with output_lock("--out", out):  # one writer per folder, for every stage
-        return _reproduce(args, out, sim, train_config)
+        return _reproduce(args, out, sim, train_config, cluster)
 
 
-def _reproduce(args, out: Path, sim: SimConfig, train_config) -> int:
+def _reproduce(args, out: Path, sim: SimConfig, train_config, cluster) -> int:
     from footdrake.experts.collect import collect_oracle_demonstrations
     from footdrake.experts.io import load_demos, save_demos
     from footdrake.learning.commands import summary_lines
@@ -194,10 +198,11 @@ def _reproduce(args, out: Path, sim: SimConfig, train_config) -> int:
 
     t0 = _stage(3, 3, f"evaluation: {', '.join(REPRODUCE_POLICIES)} on "
                       f"{', '.join(REPRODUCE_TERRAINS)}, {args.runs} run(s) each, "
-                      f"{args.jobs} job(s)")
+                      + (f"{args.jobs} job(s)" if cluster is None else
+                         f"on Dask ({cluster.scheduler or f'local:{cluster.workers}'})"))
     evaluate(model=str(model_path), terrains=REPRODUCE_TERRAINS, policies=REPRODUCE_POLICIES,
              runs=args.runs, seed=REPRODUCE_EVAL_SEED, jobs=args.jobs, html_dir=None,
-             out_dir=out, max_sim_time=None, progress=progress, sim=sim)
+             out_dir=out, max_sim_time=None, progress=progress, sim=sim, cluster=cluster)
     _done(t0, f"{len(REPRODUCE_TERRAINS) * len(REPRODUCE_POLICIES) * args.runs} runs")
 
     print((out / "tables.md").read_text(encoding="utf-8"), end="")

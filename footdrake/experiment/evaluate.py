@@ -291,6 +291,7 @@ def evaluate(
     max_sim_time: float | None = None,
     progress: bool = False,
     sim=None,
+    cluster=None,
 ) -> dict:
     """Runs policies x terrains x runs (resuming what ``out_dir`` already holds) and
     writes the outputs of ``evaluate --out`` (DESIGN.md section 3).
@@ -306,6 +307,8 @@ def evaluate(
       max_sim_time: simulated seconds per run; None = derived from the terrain length.
       progress: show a progress bar over runs (stderr).
       sim: the SimConfig of every run (``--config``); None = the defaults.
+      cluster: a Dask cluster to run on (experiment/cluster.ClusterSpec; ``--cluster``,
+        ``--scheduler``) instead of ``jobs`` local processes.
 
     Returns:
       The summary, as written to summary.json: ``{"config": {...}, "rows": [...]}``.
@@ -336,7 +339,7 @@ def evaluate(
     specs = plan_runs(terrains, policies, runs, seed)
     with output_lock("--out", out_dir):  # one writer per folder
         grid = run_grid(specs, model=model, jobs=jobs, html_dir=html_dir, out_dir=out_dir,
-                        max_sim_time=max_sim_time, progress=progress, sim=sim)
+                        max_sim_time=max_sim_time, progress=progress, sim=sim, cluster=cluster)
         ordered = grid.records
         out = Path(out_dir)
         _check_terrain_names(specs, ordered)
@@ -374,13 +377,16 @@ class GridResult:
 def run_grid(specs: Sequence[RunSpec], *, model: str | None = None, jobs: int = 1,
              html_dir: str | os.PathLike | None = None,
              out_dir: str | os.PathLike | None = None, max_sim_time: float | None = None,
-             progress: bool = False, sim=None, desc: str = "evaluate") -> GridResult:
+             progress: bool = False, sim=None, desc: str = "evaluate",
+             cluster=None) -> GridResult:
     """Runs ``specs`` (resuming what ``out_dir/runs`` already holds) and returns their
     records: the engine of ``evaluate`` and ``ladder``.
 
     Each finished run is saved at once as ``out_dir/runs/<spec.name>.json``; a record made
     under another configuration (model, terrain file, policy source, SimConfig,
     max_sim_time, footdrake version) is refused with an InputError rather than mixed in.
+    ``cluster`` (experiment/cluster.ClusterSpec) runs them on Dask instead of ``jobs``
+    local processes.
     """
     if out_dir is None:
         raise InputError("evaluate", "--out", "an output folder is required")
@@ -447,14 +453,13 @@ def run_grid(specs: Sequence[RunSpec], *, model: str | None = None, jobs: int = 
             html_path.mkdir(parents=True, exist_ok=True)
     if todo:
         _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time,
-                     sim, runs_dir, jobs, progress, desc)
+                     sim, runs_dir, jobs, progress, desc, cluster)
 
     return GridResult([records[i] for i in range(len(specs))], model_sha, terrain_hashes)
 
 
 def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim_time, sim,
-                 runs_dir, jobs, progress, desc) -> None:
-    from joblib import Parallel, delayed
+                 runs_dir, jobs, progress, desc, cluster=None) -> None:
     from tqdm import tqdm
 
     def kwargs(spec: RunSpec) -> dict:
@@ -463,31 +468,62 @@ def _run_pending(specs, todo, records, run_config, html_for, model_path, max_sim
                 "seed": spec.seed, "max_sim_time": max_sim_time,
                 "html": None if h is None else str(h), "sim": sim}
 
+    def save(i: int, record) -> None:
+        spec = specs[i]
+        # Checked as it will be saved (numpy scalars made plain).
+        if isinstance(record, dict) and set(record) == set(RECORD_KEYS):
+            record = {k: _plain(record[k]) for k in RECORD_KEYS}
+        problem = _record_problem(record, spec)
+        if problem is not None:  # the simulator broke its contract: internal failure
+            raise RuntimeError(f"run_walk for {spec.name}: {problem[0]}: {problem[1]}")
+        # Saved at once: an interruption loses only the runs still in flight.
+        atomic_write_json(runs_dir / f"{spec.name}.json",
+                          {"format": RUN_FORMAT, "config": run_config(spec), "record": record})
+        records[i] = record
+        bar.set_postfix_str(spec.name, refresh=False)
+        bar.update(1)
+
     bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc=desc,
                disable=not progress, dynamic_ncols=True)
     try:
         for h in (html_for(specs[i]) for i in todo):
             if h is not None:
                 h.parent.mkdir(parents=True, exist_ok=True)
+        if cluster is not None:
+            _run_on_cluster(cluster, specs, todo, kwargs, save, model_path)
+            return
+        from joblib import Parallel, delayed
+
         n_jobs = min(int(jobs), len(todo))
         results = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
             delayed(_worker)(i, kwargs(specs[i])) for i in todo)
         for i, record in results:
-            spec = specs[i]
-            # Checked as it will be saved (numpy scalars made plain).
-            if isinstance(record, dict) and set(record) == set(RECORD_KEYS):
-                record = {k: _plain(record[k]) for k in RECORD_KEYS}
-            problem = _record_problem(record, spec)
-            if problem is not None:  # the simulator broke its contract: internal failure
-                raise RuntimeError(f"run_walk for {spec.name}: {problem[0]}: {problem[1]}")
-            # Saved at once: an interruption loses only the runs still in flight.
-            atomic_write_json(runs_dir / f"{spec.name}.json",
-                              {"format": RUN_FORMAT, "config": run_config(spec), "record": record})
-            records[i] = record
-            bar.set_postfix_str(spec.name, refresh=False)
-            bar.update(1)
+            save(i, record)
     finally:
         bar.close()
+
+
+def _run_on_cluster(cluster, specs, todo, kwargs, save, model_path) -> None:
+    """The pending runs on a Dask cluster (experiment/cluster.py), each record saved as it
+    arrives; a run whose worker died is run again by the scheduler, and saved once."""
+    import uuid
+
+    from distributed import as_completed
+
+    from footdrake.experiment.cluster import check_workers, open_client
+    from footdrake.planning.registry import is_plugin, plugin_source
+
+    source = "--scheduler" if cluster.scheduler else "--cluster"
+    sources = (plugin_source(specs[i].policy, "--policies") for i in todo
+               if is_plugin(specs[i].policy))
+    plugins = sorted({str(path) for path in sources if path is not None})
+    with open_client(cluster) as client:
+        check_workers(client, model_path, plugins, source)
+        batch = uuid.uuid4().hex[:8]  # keys unique to this command, not shared with others
+        futures = {client.submit(run_one, **kwargs(specs[i]), pure=False,
+                                 key=f"footdrake-{batch}-{specs[i].name}"): i for i in todo}
+        for future in as_completed(futures):
+            save(futures[future], future.result())
 
 
 def _check_terrain_names(specs: list[RunSpec], records: list[dict]) -> None:

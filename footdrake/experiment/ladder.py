@@ -141,11 +141,13 @@ def ladder(
     max_sim_time: float | None = None,
     progress: bool = False,
     sim=None,
+    cluster=None,
 ) -> dict:
     """Runs the ladder into ``out_dir`` (resuming what it holds) and writes its outputs.
 
     Returns the summary written to ladder.json: ``{"format", "config", "rows"}``; it does
-    not depend on ``jobs`` or the order the runs finished in.
+    not depend on ``jobs`` (or ``cluster``, a Dask cluster to run on instead) or the order
+    the runs finished in.
     """
     from footdrake.io import check_output_dir
 
@@ -155,17 +157,18 @@ def ladder(
     cells = plan_ladder(out_dir, policies, kinds, heights, runs, seed)
     with output_lock("--out", out_dir):
         return _ladder(out_dir, cells, policies, kinds, runs, seed, jobs, model, max_sim_time,
-                       progress, sim)
+                       progress, sim, cluster)
 
 
 def _ladder(out_dir, cells, policies, kinds, runs, seed, jobs, model, max_sim_time, progress,
-            sim) -> dict:
+            sim, cluster) -> dict:
     from footdrake.io import reported_as
 
     with reported_as("--out", out_dir):
         write_ladder_terrains(cells)
     grid = run_grid([c.spec for c in cells], model=model, jobs=jobs, out_dir=out_dir,
-                    max_sim_time=max_sim_time, progress=progress, sim=sim, desc="ladder")
+                    max_sim_time=max_sim_time, progress=progress, sim=sim, desc="ladder",
+                    cluster=cluster)
     rows = ladder_rows(cells, grid.records)
     if sim is None:
         from footdrake.sim.config import SimConfig
