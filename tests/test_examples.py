@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
@@ -214,3 +216,14 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
             assert p.stderr.startswith("footdrake: error: ") and "Traceback" not in p.stderr, \
                 f"{name} {args}: the commands' error format expected: {p.stderr}"
     assert not any(tmp_path.iterdir()), "a refused example must not write anything"
+
+
+@pytest.mark.integration
+def test_fuzzed_terrain_files_are_refused_in_one_line_or_walked(tmp_path):
+    # Seeded random terrain files, some damaged on purpose, each walked from the command
+    # line: one line and status 2, or a valid record; never a traceback.
+    p = _run("fuzz_terrains.py", "--files", 6, "--seed", 3, "--walk-time", 2,
+             "--out", tmp_path / "fuzz", cwd=tmp_path)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert p.stdout.strip().endswith("0 failed"), p.stdout
+    assert len(list((tmp_path / "fuzz").glob("fuzz_?.json"))) == 6

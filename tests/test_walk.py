@@ -231,6 +231,23 @@ def test_a_robot_at_a_wall_counts_each_bump_once_not_every_check(tmp_path):
         f"{out.record['falls']} falls in 8 s at the wall: re-placed into it again and again?"
 
 
+@pytest.mark.integration
+def test_a_walk_into_a_30_cm_wall_across_the_width_gives_up(tmp_path):
+    from footdrake.sim.config import SimConfig
+
+    path = tmp_path / "wall30.json"
+    path.write_text(json.dumps({
+        "format": "footdrake-terrain/1", "name": "wall30", "start": [0, 0], "goal": [1.5, 0],
+        "boxes": [{"center": [0.40, 0.0, 0.15], "size": [0.1, 3.0, 0.3]}]}))
+    out = simulate_walk(WalkConfig(terrain=str(path), policy="nominal", seed=0,
+                                   max_sim_time=60.0))
+    k = SimConfig().give_up.replacements
+    r = out.record
+    assert r["gave_up"] and not r["reached_goal"], r
+    assert k <= r["falls"] <= k + 1, f"{r['falls']} falls: it gives up at the {k}th re-placement"
+    assert r["sim_time_s"] < 40, f"it walked {r['sim_time_s']} s into the wall"
+
+
 def test_each_step_starts_from_the_body_pose_the_plant_measures():
     from dataclasses import replace
 
