@@ -431,7 +431,8 @@ def test_evaluate_rejects_record_with_wrong_keys(tmp_path, monkeypatch, fake_sim
     monkeypatch.setattr(walk, "run_walk", lambda c: {**good(c), "extra": 1})
     with pytest.raises(RuntimeError, match="extra"):
         _eval(tmp_path / "out")
-    assert list((tmp_path / "out" / "runs").iterdir()) == [], "no record saved for a bad result"
+    saved = [p for p in (tmp_path / "out").rglob("*") if p.is_file()]
+    assert saved == [], f"no record saved for a bad result: {saved}"
 
 
 @pytest.mark.parametrize("key, value", [
