@@ -72,6 +72,16 @@ def _add_parallel_options(parser, jobs: int) -> None:
                    help="run on a running Dask scheduler, e.g. tcp://host:8786")
 
 
+def _add_grid_options(parser) -> None:
+    """What evaluate and ladder share: where the runs go, how long each may last, the
+    SimConfig, the output folder and the progress bar."""
+    _add_parallel_options(parser, jobs=1)
+    parser.add_argument("--max-sim-time", type=positive_float, default=None)
+    parser.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--no-progress", action="store_true")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="footdrake", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"footdrake {__version__}")
@@ -139,12 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--policies", nargs="+", default=["proposed", "lee2006"], help=_POLICY_HELP)
     e.add_argument("--runs", type=positive_int, default=10)
     e.add_argument("--seed", type=nonneg_int, default=0, help="run k uses seed SEED + k")
-    _add_parallel_options(e, jobs=1)
     e.add_argument("--html-dir", default=None)
-    e.add_argument("--max-sim-time", type=positive_float, default=None)
-    e.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
-    e.add_argument("--out", required=True)
-    e.add_argument("--no-progress", action="store_true")
+    _add_grid_options(e)
 
     r = sub.add_parser("reproduce", help="the paper's whole protocol: demos, train, evaluate")
     r.add_argument("--out", required=True)
@@ -182,12 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="runs per policy, kind and height; run k walks its own terrain")
     la.add_argument("--seed", type=nonneg_int, default=0,
                     help="run k walks the terrain of seed 1000 + SEED + k with seed SEED + k")
-    _add_parallel_options(la, jobs=1)
     la.add_argument("--model", default=None)
-    la.add_argument("--max-sim-time", type=positive_float, default=None)
-    la.add_argument("--config", default=None, help=_SIM_CONFIG_HELP)
-    la.add_argument("--out", required=True)
-    la.add_argument("--no-progress", action="store_true")
+    _add_grid_options(la)
 
     b = sub.add_parser("bench", help="speed figures")
     b.add_argument("--json", default=None)
