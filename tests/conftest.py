@@ -34,3 +34,31 @@ def cliff_terrain(tmp_path):
         "format": "footdrake-terrain/1", "name": "cliff", "start": [0, 0], "goal": [1, 0],
         "boxes": [{"center": [-0.315, 0, 0.075], "size": [1.17, 1.0, 0.15]}]}))
     return path
+
+
+@pytest.fixture
+def stand():
+    """``stand(cfg, t)``: the robot standing on flat ground (the planner takes no step
+    before t) simulated for t seconds; returns the walk diagram and the plant context."""
+
+    def run(cfg, t):
+        import dataclasses
+
+        import numpy as np
+        from pydrake.systems.analysis import Simulator
+
+        from footdrake.planning.policy import NominalPolicy
+        from footdrake.sim.diagram import MakeWalkDiagram, set_walk_pose, standing_pose
+        from footdrake.terrain.builtin import get_builtin
+
+        cfg = dataclasses.replace(cfg, settle_time=max(cfg.settle_time, t + 1.0))
+        terrain = get_builtin("flat")
+        pose = standing_pose(terrain, np.zeros(2), 0.0, cfg)
+        walk = MakeWalkDiagram(cfg, terrain, NominalPolicy(),
+                               cfg.perception.perceive(terrain, 0), np.array(terrain.goal), pose)
+        sim = Simulator(walk.diagram)
+        set_walk_pose(walk, sim.get_mutable_context(), pose)
+        sim.AdvanceTo(t)
+        return walk, walk.plant.GetMyContextFromRoot(sim.get_context()), pose
+
+    return run

@@ -14,25 +14,6 @@ from footdrake.sim.faults import FaultConfig, biased, leg_gain_scale, push_activ
 from footdrake.terrain.builtin import get_builtin
 
 
-def _stand(cfg: SimConfig, t: float):
-    """A standing robot (no step within t) on flat ground, simulated for t seconds; the
-    walk diagram and the plant context."""
-    from pydrake.systems.analysis import Simulator
-
-    from footdrake.planning.policy import NominalPolicy
-    from footdrake.sim.diagram import MakeWalkDiagram, set_walk_pose, standing_pose
-
-    cfg = dataclasses.replace(cfg, settle_time=10.0)
-    terrain = get_builtin("flat")
-    pose = standing_pose(terrain, np.zeros(2), 0.0, cfg)
-    walk = MakeWalkDiagram(cfg, terrain, NominalPolicy(), cfg.perception.perceive(terrain, 0),
-                           np.array(terrain.goal), pose)
-    sim = Simulator(walk.diagram)
-    set_walk_pose(walk, sim.get_mutable_context(), pose)
-    sim.AdvanceTo(t)
-    return walk, walk.plant.GetMyContextFromRoot(sim.get_context())
-
-
 def test_the_defaults_are_no_fault():
     f = FaultConfig()
     assert f.payload_mass == 0 and f.leg_gain_scale == [1.0] * 4 and f.perception_bias == 0
@@ -101,18 +82,18 @@ def test_payload_gains_and_friction_reach_the_plant():
 
 
 @pytest.mark.integration
-def test_a_push_moves_a_standing_robot_and_a_payload_lowers_it():
+def test_a_push_moves_a_standing_robot_and_a_payload_lowers_it(stand):
     base = SimConfig()
-    walk, ctx = _stand(base, 1.0)
+    walk, ctx, _ = stand(base, 1.0)
     body = walk.plant.GetBodyByName("body")
     p0 = walk.plant.EvalBodyPoseInWorld(ctx, body).translation()
     push = dataclasses.replace(base, faults=FaultConfig(push_force=[0.0, 20.0, 0.0],
                                                         push_start=0.5, push_period=5.0,
                                                         push_duration=0.2))
-    walk, ctx = _stand(push, 1.0)
+    walk, ctx, _ = stand(push, 1.0)
     p1 = walk.plant.EvalBodyPoseInWorld(ctx, walk.plant.GetBodyByName("body")).translation()
     assert p1[1] - p0[1] > 0.001, f"a 20 N push along +y moved the body {p1 - p0} m"
     heavy = dataclasses.replace(base, faults=FaultConfig(payload_mass=1.8))
-    walk, ctx = _stand(heavy, 1.0)
+    walk, ctx, _ = stand(heavy, 1.0)
     p2 = walk.plant.EvalBodyPoseInWorld(ctx, walk.plant.GetBodyByName("body")).translation()
     assert p0[2] - p2[2] > 0.0005, f"twice the body's mass sagged {1e3 * (p0[2] - p2[2]):.2f} mm"

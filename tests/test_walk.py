@@ -20,23 +20,10 @@ def test_walk_config_refuses_a_run_that_cannot_run(field, value):
         "any positive time and seed 0 are fine"
 
 
-def test_robot_stands_three_seconds_without_sagging():
-    from pydrake.systems.analysis import Simulator
-
-    from footdrake.planning.policy import NominalPolicy
+def test_robot_stands_three_seconds_without_sagging(stand):
     from footdrake.sim.config import SimConfig
-    from footdrake.sim.diagram import MakeWalkDiagram, set_walk_pose, standing_pose
-    from footdrake.terrain.builtin import get_builtin
 
-    cfg = SimConfig(settle_time=10.0)  # the planner keeps standing: no step in 3 s
-    terrain = get_builtin("flat")
-    pose = standing_pose(terrain, np.zeros(2), 0.0, cfg)
-    walk = MakeWalkDiagram(cfg, terrain, NominalPolicy(), cfg.perception.perceive(terrain, 0),
-                           np.array(terrain.goal), pose)
-    sim = Simulator(walk.diagram)
-    set_walk_pose(walk, sim.get_mutable_context(), pose)
-    sim.AdvanceTo(3.0)
-    ctx = walk.plant.GetMyContextFromRoot(sim.get_context())
+    walk, ctx, pose = stand(SimConfig(), 3.0)  # the planner keeps standing: no step in 3 s
     p = walk.plant.EvalBodyPoseInWorld(ctx, walk.plant.GetBodyByName("body")).translation()
     assert pose.p_WB[2] - p[2] < 0.004, f"body sagged {1e3 * (pose.p_WB[2] - p[2]):.1f} mm"
     assert np.linalg.norm(p[:2] - pose.p_WB[:2]) < 0.003, "standing robot drifted"
