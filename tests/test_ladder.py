@@ -129,3 +129,15 @@ def test_ladder_cli_one_real_cell_end_to_end(run_cli, tmp_path):
         assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, \
             f"{bad}: {r.stderr}"
         assert not (tmp_path / "bad" / "ladder.json").exists()
+
+
+def test_a_plugin_policy_climbs_the_ladder_as_in_evaluate(tmp_path, fake_walks):
+    from pathlib import Path
+
+    plugin = str(Path(__file__).resolve().parents[1] / "examples" / "edge_avoiding_policy.py")
+    summary = _ladder(tmp_path / "L", policies=[f"{plugin}:EdgeAvoidingPolicy", "nominal"],
+                      kinds=["mesa"], heights=[0.04], runs=1)
+    assert {r["policy"] for r in summary["rows"]} == {f"{plugin}:EdgeAvoidingPolicy", "nominal"}
+    names = sorted(p.name for p in (tmp_path / "L" / "runs").glob("*.json"))
+    assert any("edge_avoiding_policy.EdgeAvoidingPolicy" in n for n in names), names
+    assert "edge_avoiding_policy.EdgeAvoidingPolicy" in (tmp_path / "L" / "ladder.md").read_text()
