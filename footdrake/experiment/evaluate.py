@@ -137,20 +137,28 @@ def plan_runs(terrains: Sequence[str], policies: Sequence[str], runs: int,
     for p in policies:
         check_policy(p, "--policies")
     for what, values in (("--policies", policies), ("--terrains", terrains)):
+        check_distinct(what, values)
+    check_distinct("--terrains", terrains, terrain_label)
+    check_distinct("--policies", policies, policy_label)
+    return [RunSpec(t, terrain_label(t), p, int(seed) + k)
+            for t in terrains for p in policies for k in range(int(runs))]
+
+
+def check_distinct(what: str, values: Sequence, label=None) -> None:
+    """InputError(what, ...) for a value given twice, or, with ``label``, for two values
+    that would share a file name (``label(value)``)."""
+    if label is None:
         if len(set(values)) != len(values):
             dup = next(v for v in values if list(values).count(v) > 1)
             raise InputError(what, str(dup), "given more than once")
-    for what, values, label in (("--terrains", terrains, terrain_label),
-                                ("--policies", policies, policy_label)):
-        labels: dict[str, str] = {}
-        for v in values:
-            lab = label(v)
-            if lab in labels:
-                raise InputError(what, str(v),
-                                 f"same file name {lab!r} as {labels[lab]!r}; rename one")
-            labels[lab] = v
-    return [RunSpec(t, terrain_label(t), p, int(seed) + k)
-            for t in terrains for p in policies for k in range(int(runs))]
+        return
+    labels: dict[str, str] = {}
+    for v in values:
+        lab = label(v)
+        if lab in labels:
+            raise InputError(what, str(v),
+                             f"same file name {lab!r} as {labels[lab]!r}; rename one")
+        labels[lab] = v
 
 
 def _validate_terrains(terrains: Sequence[str]) -> dict[str, str | None]:

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import footdrake
 from footdrake.errors import InputError
-from footdrake.experiment.evaluate import RunSpec, run_grid
+from footdrake.experiment.evaluate import RunSpec, check_distinct, run_grid
 from footdrake.experiment.summary import _csv_value, policy_header
-from footdrake.io import atomic_write_bytes, atomic_write_json, atomic_write_text, load_json
+from footdrake.io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from footdrake.lock import output_lock
 from footdrake.planning.registry import check_policy, policy_label
 from footdrake.sim.record import RECORD_KEYS
@@ -77,15 +77,10 @@ def plan_ladder(out_dir: str | os.PathLike, policies: Sequence[str], kinds: Sequ
     for what, values in (("--policies", policies), ("--kinds", kinds), ("--heights", heights)):
         if not values:
             raise InputError(what, "(value)", "at least one is needed")
-        if len(set(values)) != len(values):
-            dup = next(v for v in values if list(values).count(v) > 1)
-            raise InputError(what, str(dup), "given more than once")
+        check_distinct(what, values)
     for p in policies:
         check_policy(p, "--policies")
-    labels: dict[str, str] = {}
-    for p in policies:
-        if labels.setdefault(policy_label(p), p) != p:
-            raise InputError("--policies", p, f"same file name as {labels[policy_label(p)]!r}")
+    check_distinct("--policies", policies, policy_label)
     for k in kinds:
         if k not in FAMILY_KINDS:
             raise InputError("--kinds", str(k), f"unknown kind; kinds: {', '.join(FAMILY_KINDS)}")
@@ -312,10 +307,3 @@ def plot_ladder(summary: dict, path: str | os.PathLike) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     atomic_write_bytes(path, buf.getvalue())
-
-
-def load_ladder(path: str | os.PathLike) -> dict:
-    """A ladder.json, checked for its format tag."""
-    from footdrake.io import check_format
-
-    return check_format(str(path), load_json(path), LADDER_FORMAT)
