@@ -195,6 +195,17 @@ SCRIPTS = sorted(p.name for p in EXAMPLES.glob("*.py")
 """The examples that are scripts (the others are policy plugins, with no command line)."""
 
 
+def test_climb_feasibility_example_finds_the_4cm_climb_and_not_the_8cm_one(tmp_path):
+    # The body-pose program behind a riser: at 4 cm some placements of the second hind
+    # foot give a pose from which it lifts clear (the robot climbs 4 cm steps); at 8 cm none
+    # does (docs/limitations.md).
+    p = _run("climb_feasibility.py", "--heights", 0.04, 0.08, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = [line.split() for line in p.stdout.splitlines()[1:]]
+    clear = {h: sum(int(r[-1]) for r in rows if r[0] == h) for h in ("4", "8")}
+    assert len(rows) == 16 and clear["4"] > 0 and clear["8"] == 0, p.stdout
+
+
 def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     # Bad input to an example gets what it gets from `footdrake`: one line on stderr and
     # status 2 (DESIGN.md section 3), before anything is simulated or written.
@@ -206,6 +217,7 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     bad["missed_footholds.py"] += [("--seeds", -1), ("--config", tmp_path / "missing.yaml")]
     bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
     bad["trace_failures.py"] += [("--height", 0.5), ("--kind", "lava"), ("--falls", 0)]
+    bad["climb_feasibility.py"] += [("--heights", 0), ("--lift", "jump")]
     bad["robustness.py"] += [("--out", tmp_path / "r", "--runs", 0),
                              ("--out", tmp_path / "r", "--conditions", "nope")]
     for name, cases in bad.items():

@@ -136,6 +136,10 @@ class PlanningProblem:
     avoid: AvoidConfig | None = None
     """SimConfig.avoid: heading around steps too high to climb (planning/heading.py);
     None heads for the goal always."""
+    body_pose: object | None = None
+    """A gait.body_pose_optimizer.BodyPoseOptimizer when SimConfig.body_pose is enabled:
+    the chosen step's swing body pose comes from it (optimised_swing_pose); None keeps
+    the crawl formula's pose."""
 
     @staticmethod
     def for_walk(config, height_map: HeightMap, goal_xy) -> PlanningProblem:
@@ -148,7 +152,31 @@ class PlanningProblem:
                                recovery_turn=config.recovery_turn,
                                recovery_other_legs=config.recovery_other_legs,
                                recovery_stance_heading=config.recovery_stance_heading,
-                               body_start=config.body_start, avoid=config.avoid)
+                               body_start=config.body_start, avoid=config.avoid,
+                               body_pose=_body_pose_optimizer(config))
+
+
+def _body_pose_optimizer(config):
+    """SimConfig ``config``'s BodyPoseOptimizer, or None when its body_pose is off."""
+    if not config.body_pose.enabled:
+        return None
+    from footdrake.gait.body_pose_optimizer import BodyPoseOptimizer  # pydrake
+
+    return BodyPoseOptimizer(config.body_pose)
+
+
+def optimised_swing_pose(problem: PlanningProblem, feet: np.ndarray, leg: int,
+                         target: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray):
+    """The body pose (p_WB, rpy_WB) the swing of ``leg`` from feet[leg] to ``target``
+    holds: ``problem.body_pose``'s optimum started from the crawl formula's (p_WB, rpy_WB),
+    or that formula's pose itself where the optimiser is off or finds no feasible pose."""
+    if problem.body_pose is None:
+        return p_WB, rpy_WB
+    pose = problem.body_pose.solve(feet, leg, target, problem.height_map, p_WB, rpy_WB,
+                                   problem.crawl.body_height, problem.crawl.max_body_tilt)
+    if not pose.success:
+        return p_WB, rpy_WB
+    return pose.p_WB, pose.rpy_WB
 
 
 def standing_plan(p_WF: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray, t: float,
@@ -412,9 +440,11 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
         handed_off = tuple(sorted((set(handed_off) | {turn_of}) - {leg}))
     target = candidates.p_WF[k]
     apex = float(swing_apex(problem.height_map, feet[leg], target, crawl.step_clearance))
+    p_WB_swing, rpy_swing = optimised_swing_pose(problem, feet, leg, target,
+                                                 candidates.swing_p_WB[k],
+                                                 candidates.swing_rpy_WB[k])
     new_plan = StepPlan(plan.index + 1, leg, plan.t_end, crawl.step_duration, feet, target,
-                        p_WB_start, rpy_start, candidates.swing_p_WB[k],
-                        candidates.swing_rpy_WB[k], apex, k)
+                        p_WB_start, rpy_start, p_WB_swing, rpy_swing, apex, k)
     return replace(ps, plan=new_plan, footholds=footholds, failed_actions=failed,
                    decisions=ps.decisions + 1, handed_off=handed_off,
                    chosen_unreachable=not bool(candidates.reachable[k]))

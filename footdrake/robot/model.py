@@ -28,6 +28,8 @@ BODY_SIZE = np.array([0.30, 0.18, 0.04])
 THIGH_LENGTH = 0.065
 SHANK_LENGTH = 0.065
 FOOT_RADIUS = 0.01
+LEG_RADIUS = 0.009
+"""The thigh capsule's radius, the thicker of a leg's two (the shank's is 0.007)."""
 # Hip (roll and pitch axes intersect) in the body frame, rows in LEGS order.
 p_BH = np.array([[0.12, 0.09, 0.0], [0.12, -0.09, 0.0], [-0.12, 0.09, 0.0], [-0.12, -0.09, 0.0]])
 IS_FRONT = np.array([True, True, False, False])

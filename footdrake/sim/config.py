@@ -5,6 +5,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from footdrake.errors import check_choice, check_ranges
+from footdrake.gait.body_pose import BodyPoseConfig
 from footdrake.gait.crawl import CrawlConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
@@ -107,6 +108,10 @@ class SimConfig:
     default."""
     give_up: GiveUpConfig = field(default_factory=GiveUpConfig)
     """When a walk that makes no progress ends early (GiveUpConfig)."""
+    body_pose: BodyPoseConfig = field(default_factory=BodyPoseConfig)
+    """The body pose each swing holds, from one optimisation over the floating base and
+    the twelve joints (gait/body_pose.py) when ``enabled``; off by default (the crawl's
+    formula, gait/crawl.body_pose_for_step)."""
     avoid: AvoidConfig = field(default_factory=AvoidConfig)
     """Heading around steps too high to climb, beyond the paper (planning/heading.py):
     where the perceived map shows a step higher than 5 cm in the way to the goal, the

@@ -1,0 +1,127 @@
+"""Can the last hind leg climb a step? Body-pose feasibility behind a riser.
+
+    python examples/climb_feasibility.py [--heights 0.04 0.06 0.08]
+
+The hardest moment of a static crawl onto a step is the second hind leg's: three feet stand
+on top (both front feet and the other hind foot just past the edge), the centre of mass
+must stay inside their triangle, and the swinging hind foot stands on the ground behind
+the riser with its knee pointing forward, toward the riser.  For each step height and each
+distance of that foot behind the riser, and a few spacings of the feet on top, this asks the
+body-pose program (gait/body_pose.py: support with margin, limits with margin, the swing
+target within reach, knees, shanks and body clear of the step) for a pose, and then
+whether the knee stays clear while the foot lifts straight up to the apex from that pose
+(the crawl's swing path, gait/swing.py, by the closed-form leg).  It prints one line per
+height and distance: how many of the spacings give a feasible pose, and how many of those
+also lift clear.  The map is exact here: no perception noise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from footdrake.cli import ArgumentParser, positive_float, run_script
+from footdrake.gait.body_pose import BodyPoseConfig
+from footdrake.gait.body_pose_optimizer import BodyPoseOptimizer
+from footdrake.gait.crawl import CrawlConfig, body_pose_for_step
+from footdrake.robot.kinematics import feet_in_body, rpy_to_matrix
+from footdrake.robot.model import (
+    KNEE_SIGN,
+    LEG_RADIUS,
+    SHANK_LENGTH,
+    THIGH_LENGTH,
+    leg_ik_angles,
+    p_BH,
+)
+from footdrake.terrain.heightmap import HeightMap
+
+SWING_LEG = 2  # LH; RH stands on top
+FRONT_AHEAD = (0.16, 0.20, 0.24)
+"""How far ahead of the on-top hind foot the front feet stand [m] (the crawl's nominal is
+about 0.24)."""
+BEHIND = (0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.08, 0.10)
+"""Distances of the swinging hind foot behind the riser [m]."""
+
+
+def step_map(height: float, res: float = 0.005) -> HeightMap:
+    xs = np.arange(-0.6, 0.8, res) + 0.5 * res
+    ys = np.arange(-0.4, 0.4, res) + 0.5 * res
+    H = np.where(xs[None, :] >= 0.0, height, 0.0) * np.ones((len(ys), 1))
+    return HeightMap(np.array([-0.6, -0.4]), res, H)
+
+
+def lift_path(p_WB, rpy_WB, p_start, p_target, apex_z, how: str, samples=12):
+    """Foot centres (k, 3) of a swing's lift and travel: ``straight`` rises straight up to
+    the apex, then travels to above the target; ``arc`` first turns the leg, its knee
+    held, about the hip's pitch axis until the foot reaches the apex height behind it."""
+    up = np.linspace(0, 1, samples)[:, None]
+    if how == "straight":
+        rise = p_start + up * np.array([0.0, 0.0, apex_z - p_start[2]])
+    else:
+        hip = p_WB + rpy_to_matrix(rpy_WB) @ p_BH[SWING_LEG]
+        d = p_start - hip
+        r = np.hypot(d[0], d[2])
+        a0 = np.arctan2(d[2], d[0])  # below and behind the hip: near -pi/2 ... -pi
+        a1 = -np.pi + np.arcsin(np.clip((apex_z - hip[2]) / r, -1.0, 1.0))
+        a = a0 + up[:, 0] * (a1 - a0)
+        rise = np.column_stack([hip[0] + r * np.cos(a), np.full(samples, p_start[1]),
+                                hip[2] + r * np.sin(a)])
+    top = np.array([p_target[0], p_target[1], apex_z])
+    travel = rise[-1] + up * (top - rise[-1])
+    return np.concatenate([rise, travel])
+
+
+def knee_clear_on_lift(p_WB, rpy_WB, p_start, p_target, apex_z, height, how) -> bool:
+    """Whether the swing leg's knee stays clear of the step (edge at x = 0) and the leg
+    within reach along lift_path."""
+    R = rpy_to_matrix(rpy_WB)
+    for point in lift_path(p_WB, rpy_WB, p_start, p_target, apex_z, how):
+        p_HF = feet_in_body(point[None], p_WB, rpy_WB)[0] - p_BH[SWING_LEG]
+        if np.linalg.norm(p_HF) > THIGH_LENGTH + SHANK_LENGTH + REACH_TOLERANCE:
+            return False
+        phi, t1, *_ = leg_ik_angles(p_HF, KNEE_SIGN[SWING_LEG])  # clipped at full extension
+        knee_H = THIGH_LENGTH * np.array([-np.sin(t1), np.sin(phi) * np.cos(t1),
+                                          -np.cos(phi) * np.cos(t1)])
+        knee = p_WB + R @ (p_BH[SWING_LEG] + knee_H)
+        ground = height if knee[0] >= -LEG_RADIUS else 0.0
+        if knee[2] < ground + LEG_RADIUS:
+            return False
+    return True
+
+
+REACH_TOLERANCE = 0.001
+"""How far past full extension a path point still counts as reached [m]: the program's
+feet are within 0.2 mm of their targets, and a stretched leg is exactly at full length."""
+
+
+def main():
+    p = ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--heights", type=positive_float, nargs="+", default=[0.04, 0.06, 0.08])
+    p.add_argument("--lift", choices=("straight", "arc"), default="straight",
+                   help="the swing's lift: straight up (the crawl's) or an arc about the hip")
+    args = p.parse_args()
+    crawl = CrawlConfig()
+    optimizer = BodyPoseOptimizer(BodyPoseConfig(enabled=True))
+    print(f"height  behind  feasible pose  and lifts clear   (of {len(FRONT_AHEAD)} front "
+          "spacings)")
+    for h in args.heights:
+        hm = step_map(h)
+        for b in BEHIND:
+            feasible = lifts = 0
+            for ahead in FRONT_AHEAD:
+                x_rh = 0.025
+                p_WF = np.array([[x_rh + ahead, 0.10, h], [x_rh + ahead - 0.03, -0.10, h],
+                                 [-b - 0.01, 0.10, 0.0], [x_rh, -0.10, h]])
+                target = np.array([0.04, 0.10, h])
+                p_g, rpy_g = body_pose_for_step(p_WF, SWING_LEG, 0.0, crawl)
+                pose = optimizer.solve(p_WF, SWING_LEG, target, hm, p_g, rpy_g,
+                                       crawl.body_height, crawl.max_body_tilt)
+                if pose.success and pose.clear:
+                    feasible += 1
+                    apex = h + crawl.step_clearance
+                    lifts += knee_clear_on_lift(pose.p_WB, pose.rpy_WB, p_WF[SWING_LEG],
+                                                target, apex, h, args.lift)
+            print(f"{h * 100:4.0f} cm  {b * 100:4.0f} cm  {feasible:13d}  {lifts:15d}")
+
+
+if __name__ == "__main__":
+    run_script(main)
