@@ -87,6 +87,66 @@ def plant_only_rtf(terrain_name: str, duration: float, sim=None) -> float:
     return duration / (time.perf_counter() - t0)
 
 
+def replay_rtf(terrain_name: str, duration: float, model: str | None, sim=None) -> float:
+    """Real-time factor of the bare plant *walking*: a closed-loop walk of ``proposed``
+    records the PD's desired state at every plant step, and the same plant, started in the
+    walk's initial state, replays it from a (C++) TrajectorySource, with no Python system.
+    The closed loop cannot run faster than this: the physics of a walking robot (feet
+    touching down and lifting off) costs more than that of a standing one.  A run that fell
+    replays its fall too, since the robot is not re-placed."""
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder, EventStatus
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import AddQuadruped
+    from footdrake.sim.walk import WalkConfig, simulate_walk
+    from footdrake.terrain.builtin import resolve_terrain
+    from footdrake.terrain.scene import AddTerrain
+
+    sim = sim or SimConfig()
+    samples: dict[float, np.ndarray] = {}
+    start = {}
+
+    def attach(walk, simulator):
+        hold, ik, plant = walk.joint_command, walk.ik, walk.plant
+
+        def monitor(root):
+            q_d = hold.get_output_port().Eval(hold.GetMyContextFromRoot(root))
+            v_d = ik.joint_velocities_output.Eval(ik.GetMyContextFromRoot(root))
+            samples[round(root.get_time(), 9)] = np.concatenate([q_d, v_d])
+            start.setdefault("x", plant.GetPositionsAndVelocities(
+                plant.GetMyContextFromRoot(root)).copy())
+            return EventStatus.Succeeded()
+
+        simulator.set_monitor(monitor)
+
+    simulate_walk(WalkConfig(terrain=terrain_name, policy="proposed", model=model, seed=0,
+                             max_sim_time=duration, sim=sim), on_start=attach)
+    times = np.array(sorted(samples))
+    trajectory = PiecewisePolynomial.ZeroOrderHold(
+        times, np.column_stack([samples[t] for t in times]))
+    pc = sim.plant
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=pc.time_step, discrete_contact_approximation=pc.discrete_contact_approximation,
+        contact_model=pc.contact_model), builder)
+    AddTerrain(plant, resolve_terrain(terrain_name), pc.friction)
+    model_instance = AddQuadruped(plant, pc)
+    plant.Finalize()
+    source = builder.AddSystem(TrajectorySource(trajectory))
+    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model_instance))
+    simulator = Simulator(builder.Build())
+    plant.SetPositionsAndVelocities(
+        plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), start["x"])
+    simulator.Initialize()
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(float(times[-1]))
+    return float(times[-1]) / (time.perf_counter() - t0)
+
+
 def closed_loop(terrain_name: str, policy: str, duration: float, model: str | None):
     """One closed-loop walk; returns its WalkOutcome."""
     from footdrake.sim.walk import WalkConfig, simulate_walk
@@ -260,15 +320,16 @@ def machine() -> dict:
 def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = None,
               log=print) -> dict:
     """Measures everything; returns DESIGN.md's bench keys plus ``details``."""
-    plant, closed, lat, iks = [], [], [], []
+    plant, closed, replay, lat, iks = [], [], [], [], []
     for k in range(cfg.repeats):
         plant.append(plant_only_rtf(cfg.terrain, cfg.walk_time))
         out = closed_loop(cfg.terrain, "proposed", cfg.walk_time, model)
         closed.append(out.record["realtime_factor"])
+        replay.append(replay_rtf(cfg.terrain, cfg.walk_time, model))
         lat += out.decision_latencies_s
         iks += out.ik_solve_times_s
         log(f"  repeat {k + 1}/{cfg.repeats}: bare plant {plant[-1]:.1f}x, "
-            f"closed loop {closed[-1]:.1f}x real time")
+            f"closed loop {closed[-1]:.1f}x, walking replay {replay[-1]:.1f}x real time")
     n_candidates = CandidateConfig().count
     by_n = decision_latency_by_candidates(model, cfg.candidate_grids, cfg.repeats)
     prepare_ms = prepare_timings(model, cfg.repeats)
@@ -283,6 +344,8 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
         "realtime_factor": _stats(closed),
         "plant_only_realtime_factor": _stats(plant),
         "closed_over_plant": _stats(np.array(closed) / np.array(plant)),
+        "replay_realtime_factor": _stats(replay),
+        "replay_over_plant": _stats(np.array(replay) / np.array(plant)),
         "decision_latency_ms": _stats(np.array(lat) * 1e3),
         "decision_latency_ms_by_candidates": {str(k): v for k, v in by_n.items()},
         "prepare_ms": prepare_ms,
@@ -325,6 +388,7 @@ def format_table(result: dict) -> str:
              row("closed-loop real-time factor", d["realtime_factor"], "x"),
              row("bare plant real-time factor (standing)", d["plant_only_realtime_factor"], "x"),
              row("closed loop / bare plant", d["closed_over_plant"], ""),
+             row("walking replay / bare plant (the physics floor)", d["replay_over_plant"], ""),
              row(f"decision latency, proposed, {result['n_candidates']} candidates",
                  d["decision_latency_ms"], "ms")]
     for n, s in d["decision_latency_ms_by_candidates"].items():

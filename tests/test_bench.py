@@ -26,6 +26,9 @@ def test_bench_quick_writes_every_key(run_cli, tmp_path):
     assert machine["cpu_model"] and machine["cpu_count"] >= 1 and machine["drake"][0].isdigit(), \
         f"a bench file must say which machine it was measured on: {machine}"
     assert f"measured on {machine['cpu_model']}" in p.stdout, "the table says the machine"
+    replay = result["details"]["replay_over_plant"]
+    assert replay["median"] > 0 and "walking replay / bare plant" in p.stdout, \
+        "the physics floor of the closed loop is measured and printed"
 
 
 def test_bench_rejects_an_output_in_a_missing_folder(run_cli, tmp_path):
