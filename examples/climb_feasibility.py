@@ -10,9 +10,14 @@ distance of that foot behind the riser, and a few spacings of the feet on top, t
 body-pose program (gait/body_pose.py: support with margin, limits with margin, the swing
 target within reach, knees, shanks and body clear of the step) for a pose, and then
 whether the knee stays clear while the foot lifts straight up to the apex from that pose
-(the crawl's swing path, gait/swing.py, by the closed-form leg).  It prints one line per
-height and distance: how many of the spacings give a feasible pose, and how many of those
-also lift clear.  The map is exact here: no perception noise.
+(the crawl's swing path, gait/swing.py, by the closed-form leg).  The program finds one
+local optimum; ``--search`` also tries every body pose on a grid (x, y, height, pitch,
+roll: SEARCH_GRID) with closed-form checks only: every foot and the swing target within
+reach (Table 1 less 0.05 rad), the body centre 2 cm inside the stance triangle, every knee
+clear of the step standing, and the swing knee clear along the lift and the travel at the
+apex.  It prints one line per height and distance: how many of the spacings give a
+feasible pose, how many of those also lift clear, and (``--search``) how many grid poses
+pass every check, over all spacings.  The map is exact here: no perception noise.
 """
 
 from __future__ import annotations
@@ -93,20 +98,75 @@ REACH_TOLERANCE = 0.001
 feet are within 0.2 mm of their targets, and a stretched leg is exactly at full length."""
 
 
+SEARCH_GRID = {"x": np.arange(-0.05, 0.25, 0.01), "y": np.arange(-0.08, 0.06, 0.01),
+               "z": np.arange(0.08, 0.16, 0.01), "pitch": np.arange(-0.4, 0.21, 0.1),
+               "roll": np.array([-0.2, -0.1, 0.0, 0.1])}
+"""The body poses --search tries (metres and radians; the heading is 0)."""
+
+
+def knees_of(leg: int, p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray):
+    """Knees (n, k, 3) and in-reach flags (n, k) of ``leg`` with its foot on contact points
+    p_WF (k, 3), for n body poses (p_WB (n, 3), R_WB (n, 3, 3))."""
+    d = np.asarray(p_WF, float)[None] + np.array([0.0, 0.0, 0.01]) - p_WB[:, None]
+    p_BF = d @ R_WB  # rows: R^T d
+    phi, t1, _, d2, ok = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
+    knee_H = THIGH_LENGTH * np.stack([-np.sin(t1), np.sin(phi) * np.cos(t1),
+                                      -np.cos(phi) * np.cos(t1)], -1)
+    reach = THIGH_LENGTH + SHANK_LENGTH
+    return p_WB[:, None] + (p_BH[leg] + knee_H) @ np.swapaxes(R_WB, -1, -2), ok & (d2 <= reach**2)
+
+
+def in_step(points: np.ndarray, height: float) -> np.ndarray:
+    """Whether leg points (..., 3) of radius LEG_RADIUS touch the step (edge at x = 0)."""
+    ground = np.where(points[..., 0] >= -LEG_RADIUS, height, 0.0)
+    return points[..., 2] < ground + LEG_RADIUS
+
+
+def search_clear_poses(p_WF, target, height, apex) -> int:
+    """How many SEARCH_GRID body poses pass every --search check (the module docstring)."""
+    from itertools import product
+
+    from footdrake.gait.crawl import stance_triangle, support_margin
+    from footdrake.robot.kinematics import leg_ik
+
+    grid = np.array(list(product(*SEARCH_GRID.values())))
+    p_WB = grid[:, :3]
+    rpy = np.column_stack([grid[:, 4], grid[:, 3], np.zeros(len(grid))])
+    R = rpy_to_matrix(rpy)
+    ok = support_margin(p_WB[:, :2], np.broadcast_to(stance_triangle(p_WF, SWING_LEG),
+                                                     (len(grid), 3, 2))) >= 0.02
+    feet = np.concatenate([p_WF, target[None]])
+    p_BF = (feet[None] + np.array([0.0, 0.0, 0.01]) - p_WB[:, None]) @ R
+    ok &= leg_ik(p_BF, np.array([0, 1, 2, 3, SWING_LEG]), 0.05, 0.002)[1].all(-1)
+    for leg in range(4):
+        knee, _ = knees_of(leg, p_WF[leg][None], p_WB, R)
+        ok &= ~in_step(knee[:, 0], height)
+    s = np.linspace(0, 1, 12)[:, None]
+    top = np.array([p_WF[SWING_LEG, 0], p_WF[SWING_LEG, 1], apex])
+    path = np.concatenate([(1 - s) * p_WF[SWING_LEG] + s * top,
+                           (1 - s) * top + s * np.array([target[0], target[1], apex])])
+    knee, reach = knees_of(SWING_LEG, path, p_WB, R)
+    ok &= reach.all(-1) & ~in_step(knee, height).any(-1)
+    return int(ok.sum())
+
+
 def main():
     p = ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--heights", type=positive_float, nargs="+", default=[0.04, 0.06, 0.08])
     p.add_argument("--lift", choices=("straight", "arc"), default="straight",
                    help="the swing's lift: straight up (the crawl's) or an arc about the hip")
+    p.add_argument("--search", action="store_true",
+                   help="also try every body pose of a grid (closed-form checks)")
     args = p.parse_args()
     crawl = CrawlConfig()
     optimizer = BodyPoseOptimizer(BodyPoseConfig(enabled=True))
+    n_grid = int(np.prod([len(v) for v in SEARCH_GRID.values()])) * len(FRONT_AHEAD)
     print(f"height  behind  feasible pose  and lifts clear   (of {len(FRONT_AHEAD)} front "
-          "spacings)")
+          "spacings)" + (f"  grid poses clear (of {n_grid})" if args.search else ""))
     for h in args.heights:
         hm = step_map(h)
         for b in BEHIND:
-            feasible = lifts = 0
+            feasible = lifts = searched = 0
             for ahead in FRONT_AHEAD:
                 x_rh = 0.025
                 p_WF = np.array([[x_rh + ahead, 0.10, h], [x_rh + ahead - 0.03, -0.10, h],
@@ -115,12 +175,15 @@ def main():
                 p_g, rpy_g = body_pose_for_step(p_WF, SWING_LEG, 0.0, crawl)
                 pose = optimizer.solve(p_WF, SWING_LEG, target, hm, p_g, rpy_g,
                                        crawl.body_height, crawl.max_body_tilt)
+                apex = h + crawl.step_clearance
                 if pose.success and pose.clear:
                     feasible += 1
-                    apex = h + crawl.step_clearance
                     lifts += knee_clear_on_lift(pose.p_WB, pose.rpy_WB, p_WF[SWING_LEG],
                                                 target, apex, h, args.lift)
-            print(f"{h * 100:4.0f} cm  {b * 100:4.0f} cm  {feasible:13d}  {lifts:15d}")
+                if args.search:
+                    searched += search_clear_poses(p_WF, target, h, apex)
+            print(f"{h * 100:4.0f} cm  {b * 100:4.0f} cm  {feasible:13d}  {lifts:15d}"
+                  + (f"  {searched:22d}" if args.search else ""))
 
 
 if __name__ == "__main__":

@@ -199,11 +199,14 @@ def test_climb_feasibility_example_finds_the_4cm_climb_and_not_the_8cm_one(tmp_p
     # The body-pose program behind a riser: at 4 cm some placements of the second hind
     # foot give a pose from which it lifts clear (the robot climbs 4 cm steps); at 8 cm none
     # does (docs/limitations.md).
-    p = _run("climb_feasibility.py", "--heights", 0.04, 0.08, cwd=tmp_path)
+    # The grid search (--search) agrees.
+    p = _run("climb_feasibility.py", "--heights", 0.04, 0.08, "--search", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     rows = [line.split() for line in p.stdout.splitlines()[1:]]
-    clear = {h: sum(int(r[-1]) for r in rows if r[0] == h) for h in ("4", "8")}
-    assert len(rows) == 16 and clear["4"] > 0 and clear["8"] == 0, p.stdout
+    lifts = {h: sum(int(r[-2]) for r in rows if r[0] == h) for h in ("4", "8")}
+    grid = {h: sum(int(r[-1]) for r in rows if r[0] == h) for h in ("4", "8")}
+    assert len(rows) == 16 and lifts["4"] > 0 and lifts["8"] == 0, p.stdout
+    assert grid["4"] > 0 and grid["8"] == 0, p.stdout
 
 
 def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
