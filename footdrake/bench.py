@@ -388,7 +388,7 @@ def format_table(result: dict) -> str:
              row("closed-loop real-time factor", d["realtime_factor"], "x"),
              row("bare plant real-time factor (standing)", d["plant_only_realtime_factor"], "x"),
              row("closed loop / bare plant", d["closed_over_plant"], ""),
-             row("walking replay / bare plant (the physics floor)", d["replay_over_plant"], ""),
+             row("walking replay / bare plant (physics floor)", d["replay_over_plant"], ""),
              row(f"decision latency, proposed, {result['n_candidates']} candidates",
                  d["decision_latency_ms"], "ms")]
     for n, s in d["decision_latency_ms_by_candidates"].items():
