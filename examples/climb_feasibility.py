@@ -28,7 +28,7 @@ from footdrake.cli import ArgumentParser, positive_float, run_script
 from footdrake.gait.body_pose import BodyPoseConfig
 from footdrake.gait.body_pose_optimizer import BodyPoseOptimizer
 from footdrake.gait.crawl import CrawlConfig, body_pose_for_step
-from footdrake.robot.kinematics import feet_in_body, rpy_to_matrix
+from footdrake.robot.kinematics import points_in_body, rpy_to_matrix
 from footdrake.robot.model import (
     KNEE_SIGN,
     LEG_RADIUS,
@@ -55,7 +55,7 @@ def step_map(height: float, res: float = 0.005) -> HeightMap:
 
 
 def lift_path(p_WB, rpy_WB, p_start, p_target, apex_z, how: str, samples=12):
-    """Foot centres (k, 3) of a swing's lift and travel: ``straight`` rises straight up to
+    """Foot contact points (k, 3) of a swing's lift and travel: ``straight`` rises straight up to
     the apex, then travels to above the target; ``arc`` first turns the leg, its knee
     held, about the hip's pitch axis until the foot reaches the apex height behind it."""
     up = np.linspace(0, 1, samples)[:, None]
@@ -77,20 +77,11 @@ def lift_path(p_WB, rpy_WB, p_start, p_target, apex_z, how: str, samples=12):
 
 def knee_clear_on_lift(p_WB, rpy_WB, p_start, p_target, apex_z, height, how) -> bool:
     """Whether the swing leg's knee stays clear of the step (edge at x = 0) and the leg
-    within reach along lift_path."""
-    R = rpy_to_matrix(rpy_WB)
-    for point in lift_path(p_WB, rpy_WB, p_start, p_target, apex_z, how):
-        p_HF = feet_in_body(point[None], p_WB, rpy_WB)[0] - p_BH[SWING_LEG]
-        if np.linalg.norm(p_HF) > THIGH_LENGTH + SHANK_LENGTH + REACH_TOLERANCE:
-            return False
-        phi, t1, *_ = leg_ik_angles(p_HF, KNEE_SIGN[SWING_LEG])  # clipped at full extension
-        knee_H = THIGH_LENGTH * np.array([-np.sin(t1), np.sin(phi) * np.cos(t1),
-                                          -np.cos(phi) * np.cos(t1)])
-        knee = p_WB + R @ (p_BH[SWING_LEG] + knee_H)
-        ground = height if knee[0] >= -LEG_RADIUS else 0.0
-        if knee[2] < ground + LEG_RADIUS:
-            return False
-    return True
+    within reach (REACH_TOLERANCE) along lift_path."""
+    path = lift_path(p_WB, rpy_WB, p_start, p_target, apex_z, how)
+    knee, d2, _ = knees_of(SWING_LEG, path, p_WB[None], rpy_to_matrix(rpy_WB)[None])
+    reach = THIGH_LENGTH + SHANK_LENGTH + REACH_TOLERANCE
+    return bool((d2 <= reach**2).all() and not in_step(knee, height).any())
 
 
 REACH_TOLERANCE = 0.001
@@ -105,15 +96,16 @@ SEARCH_GRID = {"x": np.arange(-0.05, 0.25, 0.01), "y": np.arange(-0.08, 0.06, 0.
 
 
 def knees_of(leg: int, p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray):
-    """Knees (n, k, 3) and in-reach flags (n, k) of ``leg`` with its foot on contact points
-    p_WF (k, 3), for n body poses (p_WB (n, 3), R_WB (n, 3, 3))."""
-    d = np.asarray(p_WF, float)[None] + np.array([0.0, 0.0, 0.01]) - p_WB[:, None]
-    p_BF = d @ R_WB  # rows: R^T d
+    """Knees (n, k, 3), squared hip-to-foot distances (n, k) and in-reach flags (n, k) of
+    ``leg`` with its foot on contact points p_WF (k, 3), for n body poses (p_WB (n, 3),
+    R_WB (n, 3, 3)); past full extension the closed-form leg is clipped straight."""
+    p_BF = points_in_body(np.asarray(p_WF, float)[None], p_WB, R_WB)
     phi, t1, _, d2, ok = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
     knee_H = THIGH_LENGTH * np.stack([-np.sin(t1), np.sin(phi) * np.cos(t1),
                                       -np.cos(phi) * np.cos(t1)], -1)
     reach = THIGH_LENGTH + SHANK_LENGTH
-    return p_WB[:, None] + (p_BH[leg] + knee_H) @ np.swapaxes(R_WB, -1, -2), ok & (d2 <= reach**2)
+    knee = p_WB[:, None] + (p_BH[leg] + knee_H) @ np.swapaxes(R_WB, -1, -2)
+    return knee, d2, ok & (d2 <= reach**2)
 
 
 def in_step(points: np.ndarray, height: float) -> np.ndarray:
@@ -136,16 +128,16 @@ def search_clear_poses(p_WF, target, height, apex) -> int:
     ok = support_margin(p_WB[:, :2], np.broadcast_to(stance_triangle(p_WF, SWING_LEG),
                                                      (len(grid), 3, 2))) >= 0.02
     feet = np.concatenate([p_WF, target[None]])
-    p_BF = (feet[None] + np.array([0.0, 0.0, 0.01]) - p_WB[:, None]) @ R
+    p_BF = points_in_body(feet[None], p_WB, R)
     ok &= leg_ik(p_BF, np.array([0, 1, 2, 3, SWING_LEG]), 0.05, 0.002)[1].all(-1)
     for leg in range(4):
-        knee, _ = knees_of(leg, p_WF[leg][None], p_WB, R)
+        knee, _, _ = knees_of(leg, p_WF[leg][None], p_WB, R)
         ok &= ~in_step(knee[:, 0], height)
     s = np.linspace(0, 1, 12)[:, None]
     top = np.array([p_WF[SWING_LEG, 0], p_WF[SWING_LEG, 1], apex])
     path = np.concatenate([(1 - s) * p_WF[SWING_LEG] + s * top,
                            (1 - s) * top + s * np.array([target[0], target[1], apex])])
-    knee, reach = knees_of(SWING_LEG, path, p_WB, R)
+    knee, _, reach = knees_of(SWING_LEG, path, p_WB, R)
     ok &= reach.all(-1) & ~in_step(knee, height).any(-1)
     return int(ok.sum())
 

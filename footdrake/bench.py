@@ -50,29 +50,40 @@ def _stats(values) -> dict:
     return {"median": statistics.median(v), "min": min(v), "max": max(v), "n": len(v)}
 
 
-def plant_only_rtf(terrain_name: str, duration: float, sim=None) -> float:
-    """Real-time factor of the bare plant: same plant, terrain and time step as a walk,
-    the robot standing under its PD actuators with fixed targets (no Python systems)."""
+def _bare_plant(terrain, sim):
+    """(builder, plant, model): a DiagramBuilder holding a walk's plant on ``terrain`` (its
+    time step, contact model and friction from SimConfig ``sim``), finalized, with no
+    other system."""
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-    from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
 
-    from footdrake.sim.config import SimConfig
-    from footdrake.sim.diagram import AddQuadruped, set_robot_pose, standing_pose
-    from footdrake.terrain.builtin import resolve_terrain
+    from footdrake.sim.diagram import AddQuadruped
     from footdrake.terrain.scene import AddTerrain
 
-    sim = sim or SimConfig()
-    terrain = resolve_terrain(terrain_name)
     pc = sim.plant
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=pc.time_step, discrete_contact_approximation=pc.discrete_contact_approximation,
         contact_model=pc.contact_model), builder)
-    AddTerrain(plant, terrain)
+    AddTerrain(plant, terrain, pc.friction)
     model = AddQuadruped(plant, pc)
     plant.Finalize()
+    return builder, plant, model
+
+
+def plant_only_rtf(terrain_name: str, duration: float, sim=None) -> float:
+    """Real-time factor of the bare plant: same plant, terrain and time step as a walk,
+    the robot standing under its PD actuators with fixed targets (no Python systems)."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import set_robot_pose, standing_pose
+    from footdrake.terrain.builtin import resolve_terrain
+
+    sim = sim or SimConfig()
+    terrain = resolve_terrain(terrain_name)
+    builder, plant, model = _bare_plant(terrain, sim)
     d = terrain.direction
     pose = standing_pose(terrain, np.asarray(terrain.start, float),
                          float(np.arctan2(d[1], d[0])), sim)
@@ -94,17 +105,14 @@ def replay_rtf(terrain_name: str, duration: float, model: str | None, sim=None) 
     The closed loop cannot run faster than this: the physics of a walking robot (feet
     touching down and lifting off) costs more than that of a standing one.  A run that fell
     replays its fall too, since the robot is not re-placed."""
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder, EventStatus
+    from pydrake.systems.framework import EventStatus
     from pydrake.systems.primitives import TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
     from footdrake.sim.config import SimConfig
-    from footdrake.sim.diagram import AddQuadruped
     from footdrake.sim.walk import WalkConfig, simulate_walk
     from footdrake.terrain.builtin import resolve_terrain
-    from footdrake.terrain.scene import AddTerrain
 
     sim = sim or SimConfig()
     samples: dict[float, np.ndarray] = {}
@@ -128,14 +136,7 @@ def replay_rtf(terrain_name: str, duration: float, model: str | None, sim=None) 
     times = np.array(sorted(samples))
     trajectory = PiecewisePolynomial.ZeroOrderHold(
         times, np.column_stack([samples[t] for t in times]))
-    pc = sim.plant
-    builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=pc.time_step, discrete_contact_approximation=pc.discrete_contact_approximation,
-        contact_model=pc.contact_model), builder)
-    AddTerrain(plant, resolve_terrain(terrain_name), pc.friction)
-    model_instance = AddQuadruped(plant, pc)
-    plant.Finalize()
+    builder, plant, model_instance = _bare_plant(resolve_terrain(terrain_name), sim)
     source = builder.AddSystem(TrajectorySource(trajectory))
     builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model_instance))
     simulator = Simulator(builder.Build())

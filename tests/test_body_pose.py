@@ -88,8 +88,8 @@ def optimizer():
     return BodyPoseOptimizer(BodyPoseConfig(enabled=True))
 
 
-def _com(q_plant_positions_from_pose):
-    """The robot's centre of mass for a BodyPose, from a fresh plant."""
+def _plant_and_context():
+    """A fresh plant of the model (floating base) and its context."""
     plant = MultibodyPlant(0.0)
     Parser(plant).AddModels(str(urdf_path()))
     plant.Finalize()
@@ -122,7 +122,7 @@ def test_body_pose_on_an_8cm_step(optimizer, leg):
         (pose.q_joints <= lim[:, 1] - cfg.limits_margin + slack).all(), "joint limits"
     assert abs(pose.rpy_WB[2]) < 1e-6, "the heading is kept"
     # Centre of mass and clearance, from a plant of our own at the pose.
-    plant, ctx = _com(pose)
+    plant, ctx = _plant_and_context()
     body = plant.GetBodyByName("body")
     plant.SetFreeBodyPose(ctx, body, RigidTransform(RollPitchYaw(pose.rpy_WB), pose.p_WB))
     for name, angle in zip(JOINT_NAMES, pose.q_joints, strict=True):

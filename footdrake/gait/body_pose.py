@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footdrake.errors import check_ranges
+from footdrake.gait.crawl import triangle_incenter
 from footdrake.robot.kinematics import rpy_to_matrix
 from footdrake.robot.model import (
     BODY_SIZE,
@@ -128,10 +129,8 @@ def inward_halfplanes(tri: np.ndarray, margin: float):
     area2 = e[0, 0] * e[1, 1] - e[0, 1] * e[1, 0]
     sign = 1.0 if area2 >= 0 else -1.0
     n = sign * np.column_stack([-e[:, 1], e[:, 0]])  # left normals point inside a CCW one
-    length = np.maximum(np.linalg.norm(e, axis=1), 1e-12)
-    n /= length[:, None]
-    inradius = abs(area2) / max(length.sum(), 1e-12)
-    m = min(margin, 0.8 * inradius)
+    n /= np.maximum(np.linalg.norm(e, axis=1), 1e-12)[:, None]
+    m = min(margin, 0.8 * float(triangle_incenter(tri)[1]))
     return n, np.einsum("ij,ij->i", n, tri) + m
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RollPitchYaw, RotationMatrix
@@ -22,7 +20,7 @@ from footdrake.gait.body_pose import (
     terrain_following_target,
 )
 from footdrake.gait.crawl import stance_triangle
-from footdrake.robot.kinematics import feet_in_body
+from footdrake.robot.kinematics import feet_in_body, nearest_leg_angles
 from footdrake.robot.model import (
     BODY_NAME,
     FOOT_FRAMES,
@@ -33,7 +31,6 @@ from footdrake.robot.model import (
     LEGS,
     SHANK_LENGTH,
     THIGH_LENGTH,
-    legs_inverse_kinematics,
     urdf_path,
 )
 
@@ -65,7 +62,6 @@ class BodyPoseOptimizer:
         self._solver = SnoptSolver()
         self._options = SolverOptions()
         self._options.SetOption(SnoptSolver.id(), "Major iterations limit", 200)
-        self.solve_times: list[float] = []
 
     def solve(self, p_WF: np.ndarray, swing_leg: int, p_WF_target: np.ndarray, height_map,
               p_WB_guess: np.ndarray, rpy_guess: np.ndarray, body_height: float,
@@ -79,7 +75,6 @@ class BodyPoseOptimizer:
         no pose keeps them, the program is solved without them (BodyPose.clear False).
         """
         cfg = self.config
-        t0 = time.perf_counter()
         p_WF = np.asarray(p_WF, float)
         yaw = float(rpy_guess[2])
         z_star, rpy_star = terrain_following_target(
@@ -89,8 +84,8 @@ class BodyPoseOptimizer:
         q0 = q_guess[self._joint_index].copy()
         pose, x = None, q_guess
         for _ in range(max(rounds, 1)):
-            result, q_var = self._solve_once(p_WF, swing_leg, p_WF_target, height_map,
-                                             p_star, rpy_star, q0, x, self._clearance_points(x))
+            result, q_var = self._solve_once(p_WF, swing_leg, p_WF_target, p_star, rpy_star,
+                                             q0, x, self._clearance_bounds(x, height_map))
             if not result.is_success():
                 break
             x = result.GetSolution(q_var)
@@ -98,17 +93,16 @@ class BodyPoseOptimizer:
         if pose is None:
             # No pose keeps every point clear of the map (a knee between a foot and the
             # riser it stands by): keep the support, the limits and the reach without them.
-            result, q_var = self._solve_once(p_WF, swing_leg, p_WF_target, height_map,
-                                             p_star, rpy_star, q0, q_guess, [])
+            result, q_var = self._solve_once(p_WF, swing_leg, p_WF_target, p_star, rpy_star,
+                                             q0, q_guess, [])
             pose = self._pose(result.GetSolution(q_var), clear=False,
                               success=result.is_success())
-        self.solve_times.append(time.perf_counter() - t0)
         return pose
 
     # -- the program -------------------------------------------------------------------
 
-    def _solve_once(self, p_WF, swing_leg, p_WF_target, height_map, p_star, rpy_star, q0,
-                    x_guess, points):
+    def _solve_once(self, p_WF, swing_leg, p_WF_target, p_star, rpy_star, q0, x_guess,
+                    clearance_bounds):
         cfg = self.config
         plant, context = self._plant, self._context
         ik = InverseKinematics(plant, context, with_joint_limits=False)
@@ -145,8 +139,7 @@ class BodyPoseOptimizer:
         com.set_description("centre of mass")
         prog.AddConstraint(com, q)
         # Knees, shank middles and the body's bottom above the perceived map.
-        for frame, p_F, xy in points:
-            h = float(height_map.support_height(xy[None, :], 0.015)[0])
+        for frame, p_F, h in clearance_bounds:
             low = np.array([-np.inf, -np.inf, h + cfg.clearance + LEG_RADIUS])
             ik.AddPositionConstraint(frame, p_F, W, low, np.full(3, np.inf)
                                      ).evaluator().set_description(f"{frame.name()} clearance")
@@ -160,19 +153,19 @@ class BodyPoseOptimizer:
         self.last_program = prog  # for diagnostics: result.GetInfeasibleConstraintNames(prog)
         return result, q
 
-    def _clearance_points(self, x: np.ndarray):
-        """(frame, point in frame, world xy) of every clearance point at positions x."""
+    def _clearance_bounds(self, x: np.ndarray, height_map):
+        """(frame, point in frame, map height) of every clearance point at positions x: the
+        perceived support within 1.5 cm of where the point is."""
         plant, context = self._plant, self._context
         plant.SetPositions(context, x)
         W = plant.world_frame()
-        out = []
         groups = [(f, KNEE_IN_THIGH) for f in self._thigh_frames] + \
                  [(f, SHANK_MIDDLE) for f in self._shank_frames] + \
                  [(self._body_frame, p) for p in BODY_BOTTOM_CORNERS]
-        for frame, p_F in groups:
-            p_W = plant.CalcPointsPositions(context, frame, p_F.reshape(3, 1), W)[:, 0]
-            out.append((frame, p_F, p_W[:2].copy()))
-        return out
+        xy = np.array([plant.CalcPointsPositions(context, frame, p_F.reshape(3, 1), W)[:2, 0]
+                       for frame, p_F in groups])
+        heights = height_map.support_height(xy, 0.015)
+        return [(frame, p_F, float(h)) for (frame, p_F), h in zip(groups, heights, strict=True)]
 
     def _positions(self, p_WB, rpy_WB, p_WF) -> np.ndarray:
         """The plant's positions for the body at (p_WB, rpy_WB) and the closed-form legs."""
@@ -180,10 +173,7 @@ class BodyPoseOptimizer:
         quat = RollPitchYaw(np.asarray(rpy_WB, float)).ToQuaternion()
         x[self._quat:self._quat + 4] = quat.wxyz()
         x[self._quat + 4:self._quat + 7] = p_WB
-        q, _ = legs_inverse_kinematics(feet_in_body(p_WF, p_WB, rpy_WB))
-        q = np.clip(q.reshape(12), JOINT_LIMITS.reshape(12, 2)[:, 0],
-                    JOINT_LIMITS.reshape(12, 2)[:, 1])
-        x[self._joint_index] = q
+        x[self._joint_index] = nearest_leg_angles(feet_in_body(p_WF, p_WB, rpy_WB)).reshape(12)
         return x
 
     def _pose(self, x: np.ndarray, clear: bool, success: bool = True) -> BodyPose:
