@@ -44,11 +44,12 @@ COLUMNS = ("group", "terrain", "policy", "seed", "success", "falls", "peak_nm",
            *(f"peak_{j}" for j in JOINT_NAMES), *(f"at_limit_{j}" for j in JOINT_NAMES))
 
 
-def walk_torques(group: str, terrain: str, policy: str, seed: int, sim: SimConfig) -> dict:
+def walk_torques(group: str, terrain: str, policy: str, seed: int, sim: SimConfig,
+                 max_sim_time: float | None = None) -> dict:
     """One walk's outcome and torque summary, as a torques.csv row."""
     meter = TorqueMeter()
-    outcome = simulate_walk(WalkConfig(terrain=terrain, policy=policy, seed=seed, sim=sim),
-                            on_start=meter.attach)
+    outcome = simulate_walk(WalkConfig(terrain=terrain, policy=policy, seed=seed, sim=sim,
+                                       max_sim_time=max_sim_time), on_start=meter.attach)
     whole, s, r = meter.summary(), meter.summary(before_first_fall=True), outcome.record
     row = {"group": group, "terrain": r["terrain"], "policy": policy, "seed": seed,
            "success": r["success"], "falls": r["falls"],
@@ -112,6 +113,8 @@ def main():
     p.add_argument("--seed", type=nonneg_int, default=0)
     p.add_argument("--jobs", type=positive_int, default=2)
     p.add_argument("--config", default=None, help="a SimConfig YAML file")
+    p.add_argument("--max-sim-time", type=positive_float, default=None,
+                   help="end each walk here (default: the terrain's, as evaluate's)")
     args = p.parse_args()
     from footdrake.io import check_output_dir
     from footdrake.planning.registry import check_policy
@@ -131,7 +134,7 @@ def main():
 
     print(f"{len(walks)} walks", flush=True)
     rows = Parallel(n_jobs=args.jobs, return_as="generator")(
-        delayed(walk_torques)(*w, sim) for w in walks)
+        delayed(walk_torques)(*w, sim, args.max_sim_time) for w in walks)
     rows = list(tqdm(rows, total=len(walks), unit="walk"))
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")

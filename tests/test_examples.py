@@ -209,6 +209,24 @@ def test_climb_feasibility_example_finds_the_4cm_climb_and_not_the_8cm_one(tmp_p
     assert grid["4"] > 0 and grid["8"] == 0, p.stdout
 
 
+def test_peak_torques_example_writes_one_row_per_walk(tmp_path):
+    # Two short walks on flat ground (nominal, seeds 0 and 1): one csv row each, below the
+    # URDF's 4 N m, and the table's one cell.
+    import csv
+
+    p = _run("peak_torques.py", "--out", tmp_path / "t", "--terrains", "flat", "--policies",
+             "nominal", "--runs", 2, "--jobs", 1, "--max-sim-time", 1.5, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    with open(tmp_path / "t" / "torques.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["terrain"], r["seed"]) for r in rows] == [("flat", "0"), ("flat", "1")], rows
+    for r in rows:
+        assert 0.0 < float(r["peak_before_fall_nm"]) <= 4.0, r
+        assert float(r["peak_nm"]) >= float(r["peak_before_fall_nm"]), r
+    table = (tmp_path / "t" / "torques.md").read_text()
+    assert "| flat | nominal | 2 |" in table and table in p.stdout, table
+
+
 def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     # Bad input to an example gets what it gets from `footdrake`: one line on stderr and
     # status 2 (DESIGN.md section 3), before anything is simulated or written.
@@ -221,6 +239,9 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
     bad["trace_failures.py"] += [("--height", 0.5), ("--kind", "lava"), ("--falls", 0)]
     bad["climb_feasibility.py"] += [("--heights", 0), ("--lift", "jump")]
+    bad["peak_torques.py"] += [("--out", tmp_path / "t", "--terrains", "nope"),
+                               ("--out", tmp_path / "t", "--ladder-heights", 0.5),
+                               ("--out", tmp_path / "t", "--policies", "nope")]
     bad["robustness.py"] += [("--out", tmp_path / "r", "--runs", 0),
                              ("--out", tmp_path / "r", "--conditions", "nope")]
     for name, cases in bad.items():
