@@ -28,13 +28,9 @@ from footdrake.cli import ArgumentParser, positive_float, run_script
 from footdrake.gait.body_pose import BodyPoseConfig
 from footdrake.gait.body_pose_optimizer import BodyPoseOptimizer
 from footdrake.gait.crawl import CrawlConfig, body_pose_for_step
-from footdrake.robot.kinematics import points_in_body, rpy_to_matrix
+from footdrake.robot.kinematics import leg_points, points_in_body, rpy_to_matrix
 from footdrake.robot.model import (
-    KNEE_SIGN,
     LEG_RADIUS,
-    SHANK_LENGTH,
-    THIGH_LENGTH,
-    leg_ik_angles,
     p_BH,
 )
 from footdrake.terrain.heightmap import HeightMap
@@ -79,9 +75,9 @@ def knee_clear_on_lift(p_WB, rpy_WB, p_start, p_target, apex_z, height, how) -> 
     """Whether the swing leg's knee stays clear of the step (edge at x = 0) and the leg
     within reach (REACH_TOLERANCE) along lift_path."""
     path = lift_path(p_WB, rpy_WB, p_start, p_target, apex_z, how)
-    knee, d2, _ = knees_of(SWING_LEG, path, p_WB[None], rpy_to_matrix(rpy_WB)[None])
-    reach = THIGH_LENGTH + SHANK_LENGTH + REACH_TOLERANCE
-    return bool((d2 <= reach**2).all() and not in_step(knee, height).any())
+    knee, reach = knees_of(SWING_LEG, path, p_WB[None], rpy_to_matrix(rpy_WB)[None],
+                           REACH_TOLERANCE)
+    return bool(reach.all() and not in_step(knee, height).any())
 
 
 REACH_TOLERANCE = 0.001
@@ -95,17 +91,13 @@ SEARCH_GRID = {"x": np.arange(-0.05, 0.25, 0.01), "y": np.arange(-0.08, 0.06, 0.
 """The body poses --search tries (metres and radians; the heading is 0)."""
 
 
-def knees_of(leg: int, p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray):
-    """Knees (n, k, 3), squared hip-to-foot distances (n, k) and in-reach flags (n, k) of
-    ``leg`` with its foot on contact points p_WF (k, 3), for n body poses (p_WB (n, 3),
-    R_WB (n, 3, 3)); past full extension the closed-form leg is clipped straight."""
-    p_BF = points_in_body(np.asarray(p_WF, float)[None], p_WB, R_WB)
-    phi, t1, _, d2, ok = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
-    knee_H = THIGH_LENGTH * np.stack([-np.sin(t1), np.sin(phi) * np.cos(t1),
-                                      -np.cos(phi) * np.cos(t1)], -1)
-    reach = THIGH_LENGTH + SHANK_LENGTH
-    knee = p_WB[:, None] + (p_BH[leg] + knee_H) @ np.swapaxes(R_WB, -1, -2)
-    return knee, d2, ok & (d2 <= reach**2)
+def knees_of(leg: int, p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray,
+             reach_tolerance: float = 0.0):
+    """Knees (n, k, 3) and in-reach flags (n, k) of ``leg`` with its foot on contact points
+    p_WF (k, 3), for n body poses (p_WB (n, 3), R_WB (n, 3, 3)) (kinematics.leg_points)."""
+    knee, _, reach = leg_points(leg, np.asarray(p_WF, float)[None], p_WB, R_WB,
+                                reach_tolerance=reach_tolerance)
+    return knee, reach
 
 
 def in_step(points: np.ndarray, height: float) -> np.ndarray:
@@ -131,13 +123,13 @@ def search_clear_poses(p_WF, target, height, apex) -> int:
     p_BF = points_in_body(feet[None], p_WB, R)
     ok &= leg_ik(p_BF, np.array([0, 1, 2, 3, SWING_LEG]), 0.05, 0.002)[1].all(-1)
     for leg in range(4):
-        knee, _, _ = knees_of(leg, p_WF[leg][None], p_WB, R)
+        knee, _ = knees_of(leg, p_WF[leg][None], p_WB, R)
         ok &= ~in_step(knee[:, 0], height)
     s = np.linspace(0, 1, 12)[:, None]
     top = np.array([p_WF[SWING_LEG, 0], p_WF[SWING_LEG, 1], apex])
     path = np.concatenate([(1 - s) * p_WF[SWING_LEG] + s * top,
                            (1 - s) * top + s * np.array([target[0], target[1], apex])])
-    knee, _, reach = knees_of(SWING_LEG, path, p_WB, R)
+    knee, reach = knees_of(SWING_LEG, path, p_WB, R)
     ok &= reach.all(-1) & ~in_step(knee, height).any(-1)
     return int(ok.sum())
 

@@ -41,14 +41,26 @@ def swing_apex(height_map, p_start: np.ndarray, p_end: np.ndarray, clearance: fl
     return np.maximum(np.maximum(h, p_start[..., 2]), p_end[..., 2]) + clearance
 
 
-def swing_position(p_start: np.ndarray, p_end: np.ndarray, apex_z: float, s: float) -> np.ndarray:
-    """Foot contact-point position at swing fraction ``s`` in [0, 1]."""
+def swing_positions(p_start: np.ndarray, p_end: np.ndarray, apex_z, s) -> np.ndarray:
+    """Foot contact-point positions (..., m, 3) at swing fractions ``s`` (m,) in [0, 1], for
+    swings p_start (..., 3) -> p_end (..., 3) with apex heights ``apex_z`` (...).
+
+    The one definition of the swing path: the gait executes it (swing_position, at every
+    IK knot) and the reward checks the leg along it (swing_leg_clearance).
+    """
     p_start = np.asarray(p_start, float)
     p_end = np.asarray(p_end, float)
-    a = min_jerk((s - TRAVEL_START) / (TRAVEL_END - TRAVEL_START))
-    xy = (1 - a) * p_start[:2] + a * p_end[:2]
-    if s < DESCEND_START:
-        z = p_start[2] + (apex_z - p_start[2]) * min_jerk(s / RISE_END)
-    else:
-        z = apex_z + (p_end[2] - apex_z) * min_jerk((s - DESCEND_START) / (1 - DESCEND_START))
-    return np.array([xy[0], xy[1], z])
+    apex_z = np.asarray(apex_z, float)[..., None]
+    s = np.asarray(s, float)
+    a = min_jerk((s - TRAVEL_START) / (TRAVEL_END - TRAVEL_START))[:, None]
+    xy = (1 - a) * p_start[..., None, :2] + a * p_end[..., None, :2]
+    z0, z1 = p_start[..., None, 2], p_end[..., None, 2]
+    rise = z0 + (apex_z - z0) * min_jerk(s / RISE_END)
+    descend = apex_z + (z1 - apex_z) * min_jerk((s - DESCEND_START) / (1 - DESCEND_START))
+    z = np.where(s < DESCEND_START, rise, descend)
+    return np.concatenate([xy, z[..., None]], -1)
+
+
+def swing_position(p_start: np.ndarray, p_end: np.ndarray, apex_z: float, s: float) -> np.ndarray:
+    """Foot contact-point position (3,) at swing fraction ``s`` in [0, 1] (swing_positions)."""
+    return swing_positions(p_start, p_end, apex_z, np.array([s]))[0]

@@ -115,3 +115,29 @@ def foot_reachable(p_WF: np.ndarray, leg: int, p_WB: np.ndarray, rpy_WB: np.ndar
     evaluated for that leg only; p_WB and rpy_WB (..., 3) broadcast against p_WF."""
     p_BF = feet_in_body(np.asarray(p_WF, float)[..., None, :], p_WB, rpy_WB)[..., 0, :]
     return leg_ik(p_BF, leg, limits_margin, reach_margin)[1]
+
+
+def leg_points(leg: int, p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray,
+               shank_fractions=(), reach_tolerance: float = 0.0):
+    """Where ``leg``'s knee and shank are with its foot on contact points p_WF (..., k, 3),
+    from body poses p_WB (..., 3), R_WB (..., 3, 3) (the closed-form leg; past full
+    extension it is clipped straight toward the target).
+
+    Returns (knee (..., k, 3), shank (..., k, m, 3), in_reach (..., k)): the knee in the
+    world, the points ``shank_fractions`` (m,) of the way from the knee to the foot
+    sphere's centre, and whether the foot can be there at all (within full extension,
+    give or take ``reach_tolerance`` [m]).
+    """
+    p_WB = np.asarray(p_WB, float)
+    p_BF = points_in_body(np.asarray(p_WF, float), p_WB, R_WB)
+    phi, t1, _, d2, _ = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
+    c1 = np.cos(t1)
+    knee_B = p_BH[leg] + THIGH_LENGTH * np.stack([-np.sin(t1), np.sin(phi) * c1,
+                                                  -np.cos(phi) * c1], -1)
+    R_T = np.swapaxes(R_WB, -1, -2)[..., None, :, :]
+    knee = p_WB[..., None, :] + (knee_B[..., None, :] @ R_T)[..., 0, :]
+    foot = np.asarray(p_WF, float) + _FOOT_LIFT
+    f = np.asarray(shank_fractions, float)[:, None]
+    shank = knee[..., None, :] + f * (foot - knee)[..., None, :]
+    reach = THIGH_LENGTH + SHANK_LENGTH + reach_tolerance
+    return knee, shank, d2 <= reach * reach
