@@ -17,7 +17,13 @@ from footdrake.gait.crawl import (
     triangle_incenter,
 )
 from footdrake.gait.plan import gait_targets
-from footdrake.gait.swing import swing_apex, swing_position
+from footdrake.gait.swing import (
+    LEG_CHECK_FRACTIONS,
+    swing_apex,
+    swing_leg_clearance,
+    swing_position,
+    swing_positions,
+)
 from footdrake.planning.candidates import CandidateConfig, make_candidates
 from footdrake.planning.policy import NominalPolicy
 from footdrake.planning.step_planner import (
@@ -87,6 +93,65 @@ def test_swing_clears_a_step_on_its_path():
     assert (path[over, 2] >= 0.04 + 0.02).all(), "foot must pass over the step with clearance"
     np.testing.assert_allclose(path[0], a, atol=1e-12)
     np.testing.assert_allclose(path[-1], b, atol=1e-12)
+
+
+def test_the_swing_path_is_one_function_at_every_fraction():
+    # The gait's swing_position (at each IK knot) is swing_positions at one fraction, to
+    # the last bit: the leg check and the executed swing follow the same path.
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(2, 3))
+    s = np.linspace(-0.1, 1.1, 49)
+    batch = swing_positions(a, b[None], np.array([0.3]), s)[0]
+    one = np.array([swing_position(a, b, 0.3, float(si)) for si in s])
+    assert np.array_equal(batch, one), "swing_positions and swing_position differ"
+
+
+def test_leg_points_put_the_knee_a_thigh_from_the_hip_and_forward_on_hind_legs():
+    from footdrake.robot.kinematics import leg_points
+    from footdrake.robot.model import FOOT_RADIUS, SHANK_LENGTH, THIGH_LENGTH, p_BH
+
+    p_WB = np.array([0.3, -0.2, 0.105])
+    for leg in range(4):
+        foot = p_WB + p_BH[leg] + [0.02, 0.01, -0.105]  # a contact point below the hip
+        knee, shank, reach = leg_points(leg, foot[None], p_WB, np.eye(3), [0.0, 1.0])
+        hip = p_WB + p_BH[leg]
+        assert reach[0], f"leg {leg}: a foot 10.5 cm below its hip is within reach"
+        assert np.linalg.norm(knee[0] - hip) == pytest.approx(THIGH_LENGTH, abs=1e-12)
+        centre = foot + [0, 0, FOOT_RADIUS]
+        assert np.linalg.norm(centre - knee[0]) == pytest.approx(SHANK_LENGTH, abs=1e-9)
+        np.testing.assert_allclose(shank[0], [knee[0], centre], atol=1e-12)
+        # Table 1's knees: the front ones bend backward, the hind ones forward.
+        ahead = knee[0, 0] > (hip[0] + centre[0]) / 2
+        assert ahead == (leg >= 2), f"leg {leg}: knee on the wrong side"
+
+
+def _box_ahead(x_edge, height=0.06):
+    return HeightMap.from_terrain(Terrain("box", (0, 0), (1, 0), (
+        Box((x_edge + 0.25, 0.0, height / 2), (0.5, 1.0, height)),)))
+
+
+def test_swing_leg_clearance_over_a_box():
+    # A hind foot (LH) under its hip, the body level 10.5 cm up; the foothold 4 cm onto a
+    # 6 cm box.  Its knee points forward: from 1-5 cm behind the riser it strikes the riser
+    # on the way up; from 8 cm behind, and on flat ground, the knee and shank stay clear.
+    from footdrake.robot.model import p_BH
+
+    leg, p_WB, rpy = 2, np.array([0.0, 0.0, 0.105]), np.zeros(3)
+    foot = np.array([p_BH[leg][0], 0.10, 0.0])
+    clear = {}
+    for gap in (0.01, 0.03, 0.05, 0.08, 0.12):
+        hm = _box_ahead(foot[0] + gap)
+        target = np.array([[foot[0] + gap + 0.04, foot[1], 0.06]])
+        apex = np.array([swing_apex(hm, foot, target[0], 0.025)])
+        assert apex[0] == pytest.approx(0.085), "apex 2.5 cm above the box"
+        clear[gap] = float(swing_leg_clearance(hm, leg, foot, target, apex, p_WB, rpy)[0])
+    assert all(clear[g] < -0.01 for g in (0.01, 0.03, 0.05)), clear
+    assert all(clear[g] > 0.0 for g in (0.08, 0.12)), clear
+    flat = HeightMap.from_terrain(Terrain("flat", (0, 0), (1, 0), ()))
+    c = swing_leg_clearance(flat, leg, foot, foot[None] + [0.1, 0, 0], np.array([0.025]),
+                            p_WB, rpy)
+    assert 0.005 < c[0] < 0.05, f"flat ground: the shank clears it by about a centimetre: {c}"
+    assert len(LEG_CHECK_FRACTIONS) == 13 and LEG_CHECK_FRACTIONS[[0, -1]].tolist() == [0, 1]
 
 
 def test_gait_targets_move_only_the_swing_foot():

@@ -46,10 +46,10 @@ from footdrake.planning.reward import (
     reward_terms,
     swing_apex_reachable,
 )
-from footdrake.planning.state import StateBatch
+from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import initial_state, transition
 from footdrake.robot.kinematics import feet_reachable
-from footdrake.robot.model import SHANK_LENGTH, THIGH_LENGTH, p_BH
+from footdrake.robot.model import LEGS, SHANK_LENGTH, THIGH_LENGTH, p_BH
 from footdrake.terrain.heightmap import HeightMap, PerceptionConfig
 from footdrake.terrain.terrain import Box, Terrain
 
@@ -427,6 +427,37 @@ def test_reward_penalises_step_edges_and_swing_collisions():
         apex = float(swing_apex(bar, s.p_WF[leg], pk, crawl.step_clearance))
         assert swing_apex_reachable(leg, s.p_WF[leg], pk, apex, s.p_WB, s.rpy_WB) == \
             (not collides), f"the one-step apex test disagrees with the reward at {pk}"
+
+
+def test_reward_predicts_a_hind_knee_in_the_riser_with_the_leg_check():
+    # A hind leg (LH), the body level 10.5 cm up, a 4 cm step ahead.  Its knee points
+    # forward, 4-5 cm ahead of the foot: a foothold on the ground 3 cm before the riser
+    # puts the knee in it, which only the leg check predicts (the apex test passes, the
+    # path never crosses the step); 8 cm before the riser, and on flat ground, the leg
+    # check flags nothing.
+    crawl = CrawlConfig()
+    xy = standing_feet_xy(np.zeros(2), 0.0, crawl)
+    s = RobotState(np.concatenate([xy, np.zeros((4, 1))], -1), np.array([0.0, 0.0, 0.105]),
+                   np.zeros(3), CRAWL_ORDER[0])
+    leg = s.swing_leg
+    assert LEGS[leg] == "LH"
+    x_foot, y_foot = s.p_WF[leg, :2]
+    goal = np.array([1.5, 0.0])
+    on = RewardWeights(swing_leg_check=True)
+    flagged = {}
+    for gap in (0.05, 0.10):
+        hm = step_map(x_edge=x_foot + gap, height=0.04)
+        p = np.array([[x_foot + 0.02, y_foot, 0.0]])
+        nxt = transition(s, p, crawl)
+        off = reward_terms(s, p, nxt, np.ones(1, bool), goal, hm, crawl)["swing_collision"]
+        assert off.tolist() == [0.0], f"{gap}: the apex test alone predicts no strike"
+        flagged[gap] = reward_terms(s, p, nxt, np.ones(1, bool), goal, hm, crawl,
+                                    on)["swing_collision"].tolist()
+    assert flagged == {0.05: [1.0], 0.10: [0.0]}, flagged
+    flat = grid_map(np.zeros((201, 201)))
+    c = make_candidates(s, flat, crawl)
+    t = reward_terms(s, c.p_WF, c.next_states, c.reachable, goal, flat, crawl, on)
+    assert not t["swing_collision"].any(), "flat ground: no knee or shank strike"
 
 
 def test_reward_fall_risk_from_the_next_support_triangle():

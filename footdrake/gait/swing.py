@@ -3,12 +3,17 @@
 The path is box-shaped with smooth (minimum-jerk) corners: the foot rises straight up to
 an apex above the highest perceived terrain under its path, travels at the apex, then
 descends straight onto the foothold.  Straight vertical lift and descent keep the foot
-and shank off step edges next to the start and target.
+and shank off step edges next to the start and target.  Where the leg itself goes along
+that path (its knee and shank, from the body pose held during the swing) is
+swing_leg_clearance's question.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from footdrake.robot.kinematics import leg_points, rpy_to_matrix
+from footdrake.robot.model import LEG_RADIUS
 
 # Phase boundaries as fractions of the swing: rise, travel, descend, a third each.  With
 # the default timing (0.24 s swing, IK knots every 40 ms) every boundary is an IK knot, so
@@ -64,3 +69,33 @@ def swing_positions(p_start: np.ndarray, p_end: np.ndarray, apex_z, s) -> np.nda
 def swing_position(p_start: np.ndarray, p_end: np.ndarray, apex_z: float, s: float) -> np.ndarray:
     """Foot contact-point position (3,) at swing fraction ``s`` in [0, 1] (swing_positions)."""
     return swing_positions(p_start, p_end, apex_z, np.array([s]))[0]
+
+
+LEG_CHECK_FRACTIONS = np.linspace(0.0, 1.0, 13)
+"""Swing fractions at which swing_leg_clearance places the leg: every 1/12 of the swing,
+four samples per phase, lift-off and touchdown included."""
+
+SHANK_CHECK_FRACTIONS = np.array([0.5, 0.75])
+"""Points of the shank checked besides the knee, as fractions of the way from the knee to
+the foot sphere's centre (the foot itself clears the map by the apex)."""
+
+
+def swing_leg_clearance(height_map, leg: int, p_start: np.ndarray, p_end: np.ndarray,
+                        apex_z: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.ndarray:
+    """Smallest clearance (k,) of ``leg``'s knee and shank above the perceived map along the
+    swing paths p_start (3,) -> p_end (k, 3) with apexes apex_z (k,) (swing_positions), the
+    body held at p_WB, rpy_WB (3,) as during the swing [m].
+
+    The leg is the closed-form leg (robot.kinematics.leg_points) at LEG_CHECK_FRACTIONS of
+    the path; each point, a capsule of radius LEG_RADIUS, is compared with the highest map
+    cell within LEG_RADIUS plus half a cell of it.  Negative: the knee or shank is predicted
+    to strike the terrain (the hind knees point forward, into a riser ahead of the foot).
+    """
+    path = swing_positions(p_start, p_end, apex_z, LEG_CHECK_FRACTIONS)  # (k, m, 3)
+    knee, shank, _ = leg_points(leg, path, np.asarray(p_WB, float),
+                                rpy_to_matrix(np.asarray(rpy_WB, float)),
+                                SHANK_CHECK_FRACTIONS)
+    pts = np.concatenate([knee[..., None, :], shank], -2)  # (k, m, 1 + shanks, 3)
+    dilated = height_map.max_filtered(LEG_RADIUS + 0.5 * height_map.resolution)
+    clear = pts[..., 2] - LEG_RADIUS - dilated.height_at(pts[..., :2])
+    return clear.reshape(len(clear), -1).min(-1)

@@ -6,7 +6,8 @@ Each term below is computed from the planner's knowledge only (the perceived hei
 and the gait's transition model), for all candidate footholds a at once:
 
     R(s, a) = w_progress  * (mean_j |p_Fj(s) - goal| - mean_j |p_Fj(s') - goal|)
-            - w_swing     * [the swing crosses an obstacle, needs an apex out of reach]
+            - w_swing     * [the swing crosses an obstacle, needs an apex out of reach;
+                             with swing_leg_check, or its knee or shank strikes the map]
             - w_edge      * [a step edge lies within edge_clearance of the foothold]
             - w_fall      * clip((fall_margin - m(s')) / fall_margin, 0, 1)
             - w_unreachable * [a is not reachable]
@@ -24,6 +25,7 @@ import numpy as np
 from footdrake.errors import check_ranges
 from footdrake.fastmath import clip_inplace, reduce_last
 from footdrake.gait.crawl import CrawlConfig
+from footdrake.gait.swing import swing_leg_clearance
 from footdrake.learning.features import (
     feet_goal_distance,
     prepare_step_edges,
@@ -69,6 +71,12 @@ class RewardWeights:
     """Terrain under the swing path counts as an obstacle when it is this much higher than
     the lower end of the path [m]: above the perception noise (2 mm std per cell, so the
     highest of ~50 cells under a path is ~5 mm up on flat ground)."""
+    swing_leg_check: bool = False
+    """Also predict a swing collision where the swinging leg's knee or shank comes closer
+    than ``swing_leg_margin`` to the perceived map along the swing path, from the body pose
+    held during the swing (gait.swing.swing_leg_clearance).  Off in the bundled model."""
+    swing_leg_margin: float = 0.0
+    """Clearance of the knee and shank below which swing_leg_check predicts a strike [m]."""
 
     def __post_init__(self):
         # Weights are never negative (a negative penalty would reward the hazard); the
@@ -77,7 +85,8 @@ class RewardWeights:
             "progress": (0, None), "swing_collision": (0, None), "edge_collision": (0, None),
             "fall": (0, None), "unreachable": (0, None), "fall_margin": (0, 0.5, "open"),
             "edge_clearance": (0, 0.5, "open"), "edge_threshold": (0, 1, "open"),
-            "swing_half_width": (0, 0.5), "swing_obstacle_tolerance": (0, 0.5)})
+            "swing_half_width": (0, 0.5), "swing_obstacle_tolerance": (0, 0.5),
+            "swing_leg_margin": (0, 0.1)})
 
 
 def prepare_reward_layers(height_map: HeightMap, weights: RewardWeights | None = None) -> None:
@@ -129,6 +138,11 @@ def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: St
         pts = swing_apex_points(a, p[k], apex_z[k])
         swing_collision[k] = ~reduce_last(np.logical_and,
                                           leg_reachable(pts, leg, state.p_WB, state.rpy_WB))
+    if w.swing_leg_check:
+        # The leg along the very path the gait executes: a hind knee in a riser ahead of
+        # the foot, a shank over a stone beside the foothold (any candidate, obstacle or not).
+        clear = swing_leg_clearance(height_map, leg, a, p, apex_z, state.p_WB, state.rpy_WB)
+        swing_collision = np.maximum(swing_collision, clear < w.swing_leg_margin)
 
     edge = step_edge_distance(height_map, p[:, :2], w.edge_clearance, w.edge_threshold)
 
