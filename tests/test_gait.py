@@ -154,6 +154,33 @@ def test_swing_leg_clearance_over_a_box():
     assert len(LEG_CHECK_FRACTIONS) == 13 and LEG_CHECK_FRACTIONS[[0, -1]].tolist() == [0, 1]
 
 
+def test_a_high_step_settles_for_one_more_period_before_it_lifts():
+    from footdrake.gait.crawl import shift_time, step_duration_for
+    from footdrake.gait.plan import StepPlan, contact_allowed, swing_fraction
+
+    off, on = CrawlConfig(), CrawlConfig(settle_height=0.03)
+    for rise in (-0.05, 0.0, 0.05):
+        assert step_duration_for(off, rise) == off.step_duration, "0 never settles"
+    assert [step_duration_for(on, r) for r in (-0.04, -0.02, 0.0, 0.02, 0.04)] == \
+        [0.88, 0.44, 0.44, 0.44, 0.88]
+    assert shift_time(on.step_duration, on) == on.shift_duration, "exactly, not 0.2 - 1e-17"
+    # A settling step: the body reaches its swing pose at 0.20 s and holds it, all feet
+    # down, until the swing starts at 0.64 s; the swing takes the last 0.24 s.
+    feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, on), np.zeros(4)]
+    p_WB, rpy = body_pose_for_step(feet, 2, 0.0, on)
+    plan = StepPlan(1, 2, 1.0, 0.88, feet, feet[2] + [0.1, 0, 0.04], p_WB - [0.03, 0, 0],
+                    rpy, p_WB, rpy, 0.065)
+    for tau in (0.2, 0.4, 0.63):
+        g = gait_targets(plan, 1.0 + tau, on)
+        np.testing.assert_allclose(g.p_WB, p_WB, atol=1e-12, err_msg=f"body held at {tau}")
+        np.testing.assert_allclose(g.p_WF, feet, atol=1e-12, err_msg=f"feet down at {tau}")
+        assert swing_fraction(plan, 1.0 + tau, on) == -1.0 and contact_allowed(
+            plan, 1.0 + tau, on).all()
+    assert swing_fraction(plan, 1.0 + 0.76, on) == pytest.approx(0.5)
+    np.testing.assert_allclose(gait_targets(plan, 1.88, on).p_WF[2], plan.p_WF_target,
+                               atol=1e-12)
+
+
 def test_gait_targets_move_only_the_swing_foot():
     cfg = CrawlConfig()
     feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, cfg), np.zeros(4)]

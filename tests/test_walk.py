@@ -321,3 +321,33 @@ def test_a_walk_stuck_at_a_cliff_gives_up_and_says_so(run_cli, tmp_path, cliff_t
                 "12", "--json", out, "--config", cfg, "--no-progress")
     record = json.loads(out.read_text())
     assert p.returncode == 0 and not record["gave_up"] and record["sim_time_s"] >= 11.9, record
+
+
+def test_a_walk_settles_before_each_step_onto_and_off_a_box(tmp_path):
+    # crawl.settle_height = 2 cm on a 4 cm box: every step whose foothold is on another
+    # level than its start lasts two periods (0.88 s), the others one, and the walk up and
+    # off the box does not fall.
+    from dataclasses import replace
+
+    from footdrake.sim.config import SimConfig
+    from footdrake.terrain.io import save_terrain
+    from footdrake.terrain.terrain import Box, Terrain
+
+    terrain = Terrain("box4", (0.0, 0.0), (1.2, 0.0), (Box((0.45, 0.0, 0.02),
+                                                           (0.3, 1.0, 0.04)),))
+    path = tmp_path / "box4.json"
+    save_terrain(terrain, path)
+    sim = SimConfig()
+    sim = replace(sim, crawl=replace(sim.crawl, settle_height=0.02))
+    out = simulate_walk(WalkConfig(terrain=str(path), policy="nominal", seed=0, sim=sim,
+                                   max_sim_time=14.0, keep_decisions=True))
+    durations = {round(d.duration, 6) for d in out.decisions}
+    assert durations == {0.44, 0.88}, f"step durations: {durations}"
+    # Each closed step (a Landing) is the decision before it.
+    assert len(out.landings) >= len(out.decisions) - 1 > 10
+    for d, landing in zip(out.decisions, out.landings, strict=False):
+        rise = landing.p_WF_target[2] - landing.p_WF_start[2]
+        assert (d.duration > 0.5) == (abs(rise) > 0.02), \
+            f"a step rising {rise:.3f} m lasted {d.duration} s"
+    assert out.record["falls"] == 0, out.record
+    assert out.record["distance_m"] > 0.5, out.record

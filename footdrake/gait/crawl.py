@@ -43,6 +43,11 @@ class CrawlConfig:
     """How far inside the support triangle the body centre stays during a swing [m]."""
     max_body_tilt: float = 0.35
     """Bound on the body pitch and roll that follow the terrain under the feet [rad]."""
+    settle_height: float = 0.0
+    """A swing whose foothold lies more than this above or below its start waits one more
+    step period after the shift, standing with the body at its swing pose, before it
+    lifts [m]; 0: never.  A whole period keeps the planner's ticks and the IK knots on the
+    phase boundaries."""
 
     def __post_init__(self):
         # Lengths for a 13 cm leg; the recovery loop sets stability_margin to 0.
@@ -50,11 +55,26 @@ class CrawlConfig:
                             "stance_width": (0, 0.5, "open"),
                             "shift_duration": (0, 10, "open"), "swing_duration": (0, 10, "open"),
                             "step_clearance": (0, 0.2), "stability_margin": (0, 0.2),
-                            "max_body_tilt": (0, 1.5)})
+                            "max_body_tilt": (0, 1.5), "settle_height": (0, 0.5)})
 
     @property
     def step_duration(self) -> float:
         return self.shift_duration + self.swing_duration
+
+
+def step_duration_for(cfg: CrawlConfig, rise: float) -> float:
+    """How long a step whose foothold lies ``rise`` above its start lasts [s]: the crawl's
+    step duration, twice that where ``settle_height`` asks the body to settle first."""
+    if 0 < cfg.settle_height < abs(rise):
+        return 2 * cfg.step_duration
+    return cfg.step_duration
+
+
+def shift_time(duration: float, cfg: CrawlConfig) -> float:
+    """When the swing of a step lasting ``duration`` starts, from the step's start [s]: the
+    swing takes the step's last ``swing_duration`` (written so that a step of the crawl's
+    own duration gives exactly ``shift_duration``)."""
+    return cfg.shift_duration + (duration - cfg.step_duration)
 
 
 _AFTER = {leg: CRAWL_ORDER[(k + 1) % 4] for k, leg in enumerate(CRAWL_ORDER)}

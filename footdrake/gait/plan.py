@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footdrake.gait.crawl import CrawlConfig
+from footdrake.gait.crawl import CrawlConfig, shift_time
 from footdrake.gait.swing import DESCEND_START, min_jerk, swing_position
 
 
@@ -76,9 +76,12 @@ class GaitTargets:
 def swing_fraction(plan: StepPlan, t: float, cfg: CrawlConfig) -> float:
     """Fraction of the swing done at ``t``, or -1 before the swing (or when standing)."""
     tau = t - plan.t_start
-    if plan.swing_leg < 0 or tau <= cfg.shift_duration:
+    if plan.swing_leg < 0:
         return -1.0
-    return min((tau - cfg.shift_duration) / cfg.swing_duration, 1.0)
+    shift = shift_time(plan.duration, cfg)
+    if tau <= shift:
+        return -1.0
+    return min((tau - shift) / cfg.swing_duration, 1.0)
 
 
 def contact_allowed(plan: StepPlan, t: float, cfg: CrawlConfig) -> np.ndarray:
@@ -94,6 +97,8 @@ def contact_allowed(plan: StepPlan, t: float, cfg: CrawlConfig) -> np.ndarray:
 def gait_targets(plan: StepPlan, t: float, cfg: CrawlConfig) -> GaitTargets:
     """Body pose and foot targets of ``plan`` at time ``t``."""
     tau = t - plan.t_start
+    # The body moves over the crawl's shift_duration; a longer step (step_duration_for)
+    # holds it there until its swing starts.
     shift = cfg.shift_duration if plan.swing_leg >= 0 else plan.duration
     a = min_jerk(tau / shift) if shift > 0 else 1.0
     p_WB = (1 - a) * plan.p_WB_start + a * plan.p_WB_step

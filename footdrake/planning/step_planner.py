@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from footdrake.gait.crawl import CRAWL_ORDER, CrawlConfig, next_swing_leg
+from footdrake.gait.crawl import CRAWL_ORDER, CrawlConfig, next_swing_leg, step_duration_for
 from footdrake.gait.plan import StepPlan
 from footdrake.gait.swing import swing_apex
 from footdrake.planning.candidates import CandidateConfig, make_candidates
@@ -430,20 +430,20 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
                         len(candidates))
     if latencies is not None:
         latencies.append(time.perf_counter() - t0)
+    target = candidates.p_WF[k]
+    duration = step_duration_for(crawl, float(target[2] - feet[leg, 2]))
     if decisions is not None:
-        decisions.append(make_decision(policy, state, candidates, k, plan.t_end,
-                                       crawl.step_duration, problem.height_map,
-                                       problem.goal_xy))
+        decisions.append(make_decision(policy, state, candidates, k, plan.t_end, duration,
+                                       problem.height_map, problem.goal_xy))
     # A leg that hands its turn to another is remembered until it steps itself.
     handed_off = ps.handed_off
     if handed_off or leg != turn_of:
         handed_off = tuple(sorted((set(handed_off) | {turn_of}) - {leg}))
-    target = candidates.p_WF[k]
     apex = float(swing_apex(problem.height_map, feet[leg], target, crawl.step_clearance))
     p_WB_swing, rpy_swing = optimised_swing_pose(problem, feet, leg, target,
                                                  candidates.swing_p_WB[k],
                                                  candidates.swing_rpy_WB[k])
-    new_plan = StepPlan(plan.index + 1, leg, plan.t_end, crawl.step_duration, feet, target,
+    new_plan = StepPlan(plan.index + 1, leg, plan.t_end, duration, feet, target,
                         p_WB_start, rpy_start, p_WB_swing, rpy_swing, apex, k)
     return replace(ps, plan=new_plan, footholds=footholds, failed_actions=failed,
                    decisions=ps.decisions + 1, handed_off=handed_off,
