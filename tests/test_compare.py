@@ -82,6 +82,25 @@ def test_runs_csv_reads_back_what_evaluate_writes(tmp_path):
         read_runs_csv(tmp_path / "bad.csv")
 
 
+def test_a_ladder_folder_compares_by_its_ladder_csv(tmp_path):
+    # footdrake ladder writes ladder.csv (kind, height, terrain seed, then the record's
+    # columns); compare reads a ladder's folder through it, the same records.
+    from footdrake.experiment.evaluate import RunSpec
+    from footdrake.experiment.ladder import LadderCell, write_ladder_csv
+
+    recs = [record(terrain="mesa_6cm_s1100", seed=100, collisions=3),
+            record(terrain="mesa_6cm_s1100", policy="nominal", seed=100, falls=1,
+                   reached=False)]
+    cells = [LadderCell("mesa", 0.06, 1100, RunSpec("x.json", r["terrain"], r["policy"],
+                                                    r["seed"])) for r in recs]
+    for name in ("a", "b"):
+        (tmp_path / name).mkdir()
+        write_ladder_csv(cells, recs, tmp_path / name / "ladder.csv")
+    assert load_records(tmp_path / "a") == recs
+    rows = compare_evaluations(load_records(tmp_path / "a"), load_records(tmp_path / "b"))
+    assert [row["pairs"] for row in rows] == [1, 1], rows
+
+
 def test_compare_command_prints_and_writes_json(tmp_path, capsys):
     runs = ([record("a", "lee2006", s, collisions=12) for s in range(4)]
             + [record("a", "proposed", s, collisions=6 + s % 2) for s in range(4)])

@@ -62,13 +62,16 @@ def paired_difference(before: Sequence[float], after: Sequence[float]) -> Paired
 
 def load_records(path: str | os.PathLike) -> list[dict]:
     """The run records of an evaluation folder (its runs.json, or its runs.csv where that is
-    all it keeps, as docs/results), of a runs.json or runs.csv file, or of one
-    ``walk --json`` record; every record checked as ``evaluate`` checks its own."""
+    all it keeps, as docs/results), of a ladder's folder (its ladder.csv), of a runs.json,
+    runs.csv or ladder.csv file, or of one ``walk --json`` record; every record checked as
+    ``evaluate`` checks its own."""
     src = Path(path)
     if src.is_dir():
-        # An evaluation's folder: its runs.json, or the runs.csv where that is all it keeps.
-        csv_only = (src / "runs.csv").exists() and not (src / "runs.json").exists()
-        src = src / ("runs.csv" if csv_only else "runs.json")
+        # An evaluation's folder: its runs.json, or the runs.csv where that is all it keeps;
+        # a ladder's: its ladder.csv.
+        name = next((n for n in ("runs.json", "runs.csv", "ladder.csv")
+                     if (src / n).exists()), "runs.json")
+        src = src / name
     doc = read_runs_csv(src) if src.suffix == ".csv" else load_json(src)
     records = [doc] if isinstance(doc, dict) else doc
     if isinstance(records, list):

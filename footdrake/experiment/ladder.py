@@ -29,7 +29,7 @@ from pathlib import Path
 import footdrake
 from footdrake.errors import InputError
 from footdrake.experiment.evaluate import RunSpec, check_distinct, run_grid
-from footdrake.experiment.summary import _csv_value, policy_header
+from footdrake.experiment.summary import LADDER_PREFIX, _csv_value, policy_header
 from footdrake.io import atomic_write_bytes, atomic_write_json, atomic_write_text
 from footdrake.lock import output_lock
 from footdrake.planning.registry import check_policy, policy_label
@@ -230,7 +230,7 @@ def write_ladder_csv(cells: Sequence[LadderCell], records: Sequence[dict],
     """One row per run: its kind, height and terrain seed, then the run record's keys."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(("kind", "height_m", "terrain_seed", *RECORD_KEYS))
+    w.writerow((*LADDER_PREFIX, *RECORD_KEYS))
     for c, r in zip(cells, records, strict=True):
         w.writerow([c.kind, repr(c.height_m), c.terrain_seed,
                     *(_csv_value(r[k]) for k in RECORD_KEYS)])

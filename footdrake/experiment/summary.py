@@ -249,9 +249,15 @@ def write_runs_csv(records: Iterable[dict], path: str | os.PathLike) -> None:
     atomic_write_text(path, buf.getvalue())
 
 
+LADDER_PREFIX = ("kind", "height_m", "terrain_seed")
+"""The columns a ladder.csv has before a run record's (experiment/ladder.write_ladder_csv)."""
+
+
 def read_runs_csv(path: str | os.PathLike) -> list[dict]:
     """The records of a runs.csv that write_runs_csv wrote (the inverse: the same values
-    and types); a file that is not one is an InputError naming it, the row and the column."""
+    and types), or of a ladder.csv (its records, without the kind, height and terrain seed
+    columns before them); a file that is not one is an InputError naming it, the row and
+    the column."""
     src = str(path)
     try:
         with open(path, encoding="utf-8", newline="") as f:
@@ -260,18 +266,22 @@ def read_runs_csv(path: str | os.PathLike) -> list[dict]:
         raise InputError(src, "file", "no such file") from None
     except (OSError, UnicodeDecodeError, csv.Error) as e:
         raise InputError(src, "file", f"not a readable CSV file: {e}") from None
-    # A runs.csv written before walks could give up has every column but gave_up.
+    # A runs.csv written before walks could give up has every column but gave_up; a
+    # ladder.csv has the kind, height and terrain seed before the record's columns.
     legacy = tuple(k for k in RECORD_KEYS if k != "gave_up")
-    if not rows or tuple(rows[0]) not in (RECORD_KEYS, legacy):
+    header = tuple(rows[0]) if rows else ()
+    columns = next((c for c in (RECORD_KEYS, legacy) if header[-len(c):] == c
+                    and header[:-len(c)] in ((), LADDER_PREFIX)), None)
+    if columns is None:
         raise InputError(src, "header", f"expected the columns {', '.join(RECORD_KEYS)}")
-    columns = tuple(rows[0])
+    skip = len(header) - len(columns)
     records = []
     for line, row in enumerate(rows[1:], start=2):
-        if len(row) != len(columns):
-            raise InputError(src, f"line {line}", f"expected {len(columns)} cells, got "
+        if len(row) != len(header):
+            raise InputError(src, f"line {line}", f"expected {len(header)} cells, got "
                                                   f"{len(row)}")
         record = {"gave_up": False} if columns == legacy else {}
-        for key, cell in zip(columns, row, strict=True):
+        for key, cell in zip(columns, row[skip:], strict=True):
             try:
                 record[key] = _csv_parse(key, cell)
             except ValueError:
