@@ -80,6 +80,12 @@ SHANK_CHECK_FRACTIONS = np.array([0.5, 0.75])
 the foot sphere's centre (the foot itself clears the map by the apex)."""
 
 
+def leg_clearance_map(height_map):
+    """The map swing_leg_clearance compares the leg with: the highest cell within
+    LEG_RADIUS plus half a cell (computed once per map)."""
+    return height_map.max_filtered(LEG_RADIUS + 0.5 * height_map.resolution)
+
+
 def swing_leg_clearance(height_map, leg: int, p_start: np.ndarray, p_end: np.ndarray,
                         apex_z: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.ndarray:
     """Smallest clearance (k,) of ``leg``'s knee and shank above the perceived map along the
@@ -96,6 +102,6 @@ def swing_leg_clearance(height_map, leg: int, p_start: np.ndarray, p_end: np.nda
                                 rpy_to_matrix(np.asarray(rpy_WB, float)),
                                 SHANK_CHECK_FRACTIONS)
     pts = np.concatenate([knee[..., None, :], shank], -2)  # (k, m, 1 + shanks, 3)
-    dilated = height_map.max_filtered(LEG_RADIUS + 0.5 * height_map.resolution)
+    dilated = leg_clearance_map(height_map)
     clear = pts[..., 2] - LEG_RADIUS - dilated.height_at(pts[..., :2])
     return clear.reshape(len(clear), -1).min(-1)

@@ -25,7 +25,7 @@ import numpy as np
 from footdrake.errors import check_ranges
 from footdrake.fastmath import clip_inplace, reduce_last
 from footdrake.gait.crawl import CrawlConfig
-from footdrake.gait.swing import swing_leg_clearance
+from footdrake.gait.swing import leg_clearance_map, swing_leg_clearance
 from footdrake.learning.features import (
     feet_goal_distance,
     prepare_step_edges,
@@ -95,6 +95,8 @@ def prepare_reward_layers(height_map: HeightMap, weights: RewardWeights | None =
     w = weights or RewardWeights()
     height_map.max_filtered(w.swing_half_width)
     prepare_step_edges(height_map, w.edge_clearance, w.edge_threshold)
+    if w.swing_leg_check:
+        leg_clearance_map(height_map)
 
 
 def reward_terms(state: RobotState, candidates_p_WF: np.ndarray, next_states: StateBatch,
