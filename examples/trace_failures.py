@@ -158,7 +158,12 @@ def main():
     p.add_argument("--falls", type=positive_int, default=3)
     p.add_argument("--window", type=positive_float, default=0.6)
     p.add_argument("--max-sim-time", type=positive_float, default=None)
+    p.add_argument("--config", default=None, help="a SimConfig YAML file")
     args = p.parse_args()
+    from footdrake.io import config_option
+    from footdrake.sim.config import SimConfig
+
+    sim = config_option(SimConfig, args.config)
     terrain_arg = args.terrain
     if terrain_arg is None:
         import tempfile
@@ -171,7 +176,7 @@ def main():
         terrain_arg = str(Path(tempfile.mkdtemp()) / f"{family.name}.json")
         save_terrain(family, terrain_arg)
     config = WalkConfig(terrain=terrain_arg, policy=args.policy, seed=args.seed,
-                        max_sim_time=args.max_sim_time, keep_decisions=True)
+                        max_sim_time=args.max_sim_time, keep_decisions=True, sim=sim)
     trace = Trace()
     outcome = simulate_walk(config, on_start=trace.attach)
     from footdrake.terrain.builtin import resolve_terrain
