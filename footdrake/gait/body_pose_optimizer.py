@@ -13,8 +13,8 @@ from pydrake.solvers import SnoptSolver, SolverOptions
 from footdrake.gait.body_pose import (
     BODY_BOTTOM_CORNERS,
     KNEE_IN_THIGH,
-    THIGH_MIDDLE,
     SHANK_MIDDLE,
+    THIGH_MIDDLE,
     BodyPose,
     BodyPoseConfig,
     inward_halfplanes,
