@@ -92,9 +92,8 @@ class BodyPose:
     clear: bool = True
 
 
-# Points whose clearance the program keeps: each leg's thigh middle, knee (the thigh's
-# end) and shank middle, in their link frames; the body's bottom corners and edge middles.
-THIGH_MIDDLE = np.array([0.0, 0.0, -0.5 * THIGH_LENGTH])
+# Points whose clearance the program keeps: each leg's knee (the thigh's end) and its
+# shank's middle, in their link frames; the body's bottom corners and edge middles.
 KNEE_IN_THIGH = np.array([0.0, 0.0, -THIGH_LENGTH])
 SHANK_MIDDLE = np.array([0.0, 0.0, -0.5 * SHANK_LENGTH])
 BODY_BOTTOM_CORNERS = np.array([[sx * BODY_SIZE[0] / 2, sy * BODY_SIZE[1] / 2, -BODY_SIZE[2] / 2]

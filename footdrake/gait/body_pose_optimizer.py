@@ -14,7 +14,6 @@ from footdrake.gait.body_pose import (
     BODY_BOTTOM_CORNERS,
     KNEE_IN_THIGH,
     SHANK_MIDDLE,
-    THIGH_MIDDLE,
     BodyPose,
     BodyPoseConfig,
     inward_halfplanes,
@@ -160,8 +159,7 @@ class BodyPoseOptimizer:
         plant, context = self._plant, self._context
         plant.SetPositions(context, x)
         W = plant.world_frame()
-        groups = [(f, THIGH_MIDDLE) for f in self._thigh_frames] + \
-                 [(f, KNEE_IN_THIGH) for f in self._thigh_frames] + \
+        groups = [(f, KNEE_IN_THIGH) for f in self._thigh_frames] + \
                  [(f, SHANK_MIDDLE) for f in self._shank_frames] + \
                  [(self._body_frame, p) for p in BODY_BOTTOM_CORNERS]
         xy = np.array([plant.CalcPointsPositions(context, frame, p_F.reshape(3, 1), W)[:2, 0]
