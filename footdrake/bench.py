@@ -229,8 +229,8 @@ def ik_timings(samples: int) -> tuple[dict, dict, dict]:
     default, snopt = FootIKSolver(), FootIKSolver(solver="snopt")
     cf = []
     for p in targets:
-        default.solve(p_WB, np.zeros(3), p)
-        snopt.solve(p_WB, np.zeros(3), p)
+        default.solve(p_WB, np.zeros(3), p, always_solve=True)
+        snopt.solve(p_WB, np.zeros(3), p, always_solve=True)
         t0 = time.perf_counter()
         legs_inverse_kinematics(p + [0, 0, FOOT_RADIUS] - p_WB)
         cf.append(time.perf_counter() - t0)

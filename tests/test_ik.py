@@ -62,6 +62,32 @@ def test_drake_ik_reaches_targets_and_agrees_with_closed_form(solver):
         assert np.abs(q - q_cf.ravel()).max() < 0.005, "Drake IK disagrees with closed form"
 
 
+def test_feasible_guess_is_returned_without_a_solve_and_equals_the_solver():
+    # Where the closed-form angles meet every constraint they are the program's optimum
+    # (zero cost): solve() returns them without calling the solver, and the solver,
+    # called anyway, returns the same angles.
+    solver = FootIKSolver()
+    p_WB = np.array([0.0, 0.0, 0.105])
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        rpy = rng.uniform(-0.05, 0.05, 3)
+        p_WF = np.c_[p_BH[:, :2] + rng.uniform(-0.02, 0.02, (4, 2)), np.zeros(4)]
+        calls = len(solver.solve_times)
+        q, ok = solver.solve(p_WB, rpy, p_WF)
+        assert ok and len(solver.solve_times) == calls, "a feasible guess still called the solver"
+        q_solved, ok_solved = solver.solve(p_WB, rpy, p_WF, always_solve=True)
+        assert ok_solved and len(solver.solve_times) == calls + 1
+        assert np.abs(q - q_solved).max() < 1e-9, \
+            f"the solver moved a feasible guess by {np.abs(q - q_solved).max():.2e} rad"
+    assert solver.feasible_guesses == 5
+    # A foot past a joint limit's reach makes the guess infeasible: the solver runs.
+    far = np.c_[p_BH[:, :2], np.zeros(4)]
+    far[0] = [0.4, 0.3, 0.0]
+    calls = len(solver.solve_times)
+    assert not solver.solve(p_WB, np.zeros(3), far)[1]
+    assert len(solver.solve_times) == calls + 1, "an infeasible guess skipped the solver"
+
+
 def test_ik_reports_failure_for_unreachable_target(solver):
     p_WB = np.array([0.0, 0.0, 0.105])
     p_WF = np.c_[p_BH[:, :2], np.zeros(4)]

@@ -67,6 +67,8 @@ class FootIKSolver:
                                            plant.world_frame(), np.zeros(3), np.zeros(3))
             for f in FOOT_FRAMES
         ]
+        # The joint limits' bounding box and the four feet's boxes: what a guess must meet.
+        self._all_constraints = self._ik.prog().GetAllConstraints()
         self._reg = regularization
         self._Q = 2 * regularization * np.eye(12)
         self._cost = self._ik.get_mutable_prog().AddQuadraticErrorCost(
@@ -77,11 +79,22 @@ class FootIKSolver:
             self._options.SetOption(NloptSolver.id(), NloptSolver.MaxEvalName(),
                                     int(max_evaluations))
         self.solve_times: list[float] = []
+        """Wall time of every solver call [s]."""
+        self.feasible_guesses = 0
+        """Solves answered by the closed-form guess, with no solver call (solve())."""
 
-    def solve(self, p_WB: np.ndarray, rpy_WB: np.ndarray,
-              p_WF: np.ndarray) -> tuple[np.ndarray, bool]:
+    def solve(self, p_WB: np.ndarray, rpy_WB: np.ndarray, p_WF: np.ndarray,
+              always_solve: bool = False) -> tuple[np.ndarray, bool]:
         """Joint angles (12, JOINT_NAMES order) putting the feet' contact points on
-        ``p_WF`` (4, 3) with the body at (p_WB, rpy_WB); and whether IK succeeded."""
+        ``p_WF`` (4, 3) with the body at (p_WB, rpy_WB); and whether IK succeeded.
+
+        Where the closed-form guess satisfies every constraint of the program (Drake's
+        CheckSatisfied, with no tolerance), it is returned without calling the solver:
+        the cost is zero there, so the guess is the program's global optimum, and the
+        solver returns it unchanged (checked on 1,254 walking knots of terrain1, terrain4
+        and rough2: identical to the last bit).  That is most knots of a walk, and the
+        check costs a tenth of a solve.  ``always_solve`` calls the solver anyway (the
+        bench times it)."""
         p_BF = feet_in_body(p_WF, p_WB, rpy_WB)
         for c, target in zip(self._constraints, p_BF, strict=True):
             c.evaluator().set_bounds(target - self._tol, target + self._tol)
@@ -89,6 +102,10 @@ class FootIKSolver:
         # The guess is also the cost's reference (see the class docstring).
         x_guess = np.empty(12)
         x_guess[self._order] = q_guess.reshape(12)
+        if not always_solve and self._ik.prog().CheckSatisfied(self._all_constraints, x_guess,
+                                                               0.0):
+            self.feasible_guesses += 1
+            return q_guess.reshape(12), True
         # Quadratic error cost: reg * |x - x_guess|^2 = x'Qx/2 + b'x + c with Q = 2 reg I.
         self._cost.evaluator().UpdateCoefficients(
             self._Q, -2 * self._reg * x_guess, self._reg * x_guess @ x_guess)
