@@ -71,9 +71,12 @@ def _bare_plant(terrain, sim):
     return builder, plant, model
 
 
-def plant_only_rtf(terrain_name: str, duration: float, sim=None) -> float:
+def plant_only_rtf(terrain_name: str, duration: float, sim=None,
+                   python_event_period: float | None = None) -> float:
     """Real-time factor of the bare plant: same plant, terrain and time step as a walk,
-    the robot standing under its PD actuators with fixed targets (no Python systems)."""
+    the robot standing under its PD actuators with fixed targets (no Python systems).
+    ``python_event_period`` adds a Python LeafSystem whose periodic discrete update does
+    nothing (python_event_cost_us)."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -89,6 +92,8 @@ def plant_only_rtf(terrain_name: str, duration: float, sim=None) -> float:
                          float(np.arctan2(d[1], d[0])), sim)
     hold = builder.AddSystem(ConstantVectorSource(np.concatenate([pose.q_joints, np.zeros(12)])))
     builder.Connect(hold.get_output_port(), plant.get_desired_state_input_port(model))
+    if python_event_period is not None:
+        builder.AddSystem(_IdleUpdate(python_event_period))
     simulator = Simulator(builder.Build())
     set_robot_pose(plant, plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
                    model, pose)
@@ -96,6 +101,32 @@ def plant_only_rtf(terrain_name: str, duration: float, sim=None) -> float:
     t0 = time.perf_counter()
     simulator.AdvanceTo(duration)
     return duration / (time.perf_counter() - t0)
+
+
+def _IdleUpdate(period: float):  # noqa: N802 (a system factory, named like one)
+    """A LeafSystem with one periodic discrete update that does nothing."""
+    from pydrake.systems.framework import LeafSystem
+
+    class IdleUpdate(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.DeclareDiscreteState(1)
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self.UpdateNothing)
+
+        def UpdateNothing(self, context, discrete_state):
+            pass
+
+    return IdleUpdate()
+
+
+def python_event_cost_us(terrain_name: str, duration: float, rtf_without: float,
+                         period: float = 0.01) -> float:
+    """Wall time [us] that one Python discrete update costs when it does nothing: the
+    bare plant with a Python system updating every ``period`` against ``rtf_without``
+    (the bare plant's real-time factor, measured just before).  It is the dispatch that
+    every Python event of the walk pays before its own work."""
+    rtf_with = plant_only_rtf(terrain_name, duration, python_event_period=period)
+    return (1.0 / rtf_with - 1.0 / rtf_without) * period * 1e6
 
 
 def replay_rtf(terrain_name: str, duration: float, model: str | None, sim=None) -> float:
@@ -321,9 +352,10 @@ def machine() -> dict:
 def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = None,
               log=print) -> dict:
     """Measures everything; returns DESIGN.md's bench keys plus ``details``."""
-    plant, closed, replay, lat, iks = [], [], [], [], []
+    plant, closed, replay, lat, iks, event_us = [], [], [], [], [], []
     for k in range(cfg.repeats):
         plant.append(plant_only_rtf(cfg.terrain, cfg.walk_time))
+        event_us.append(python_event_cost_us(cfg.terrain, cfg.walk_time, plant[-1]))
         out = closed_loop(cfg.terrain, "proposed", cfg.walk_time, model)
         closed.append(out.record["realtime_factor"])
         replay.append(replay_rtf(cfg.terrain, cfg.walk_time, model))
@@ -347,6 +379,7 @@ def run_bench(cfg: BenchConfig, model: str | None = None, demos: str | None = No
         "closed_over_plant": _stats(np.array(closed) / np.array(plant)),
         "replay_realtime_factor": _stats(replay),
         "replay_over_plant": _stats(np.array(replay) / np.array(plant)),
+        "python_event_us": _stats(event_us),
         "decision_latency_ms": _stats(np.array(lat) * 1e3),
         "decision_latency_ms_by_candidates": {str(k): v for k, v in by_n.items()},
         "prepare_ms": prepare_ms,
@@ -390,6 +423,7 @@ def format_table(result: dict) -> str:
              row("bare plant real-time factor (standing)", d["plant_only_realtime_factor"], "x"),
              row("closed loop / bare plant", d["closed_over_plant"], ""),
              row("walking replay / bare plant (physics floor)", d["replay_over_plant"], ""),
+             row("one Python update doing nothing (dispatch)", d["python_event_us"], "us"),
              row(f"decision latency, proposed, {result['n_candidates']} candidates",
                  d["decision_latency_ms"], "ms")]
     for n, s in d["decision_latency_ms_by_candidates"].items():
@@ -397,7 +431,7 @@ def format_table(result: dict) -> str:
     lines.append(row("per-map layers (prepare, once per run)", d["prepare_ms"], "ms"))
     lines += [row("Drake IK solve (NLopt, the default)", d["ik_solve_ms"], "ms"),
               row("Drake IK solve (SNOPT)", d["ik_solve_ms_snopt"], "ms"),
-              row("Drake IK solve inside the walk", d["ik_solve_ms_in_walk"], "ms"),
+              row("IK per knot inside the walk (check, solve)", d["ik_solve_ms_in_walk"], "ms"),
               row("closed-form leg IK (reference)", d["closed_form_ik_us"], "us"),
               row(f"eq. 7 QP, {d['qp_size']['default']['variables']} vars x "
                   f"{d['qp_size']['default']['constraints']} constraints", d["qp_solve_ms"], "ms"),

@@ -29,6 +29,11 @@ def test_bench_quick_writes_every_key(run_cli, tmp_path):
     replay = result["details"]["replay_over_plant"]
     assert replay["median"] > 0 and "walking replay / bare plant" in p.stdout, \
         "the physics floor of the closed loop is measured and printed"
+    # The dispatch of a Python update doing nothing: noisy at the quick bench's 2 s (it can
+    # come out below zero), so only measured and printed.
+    event = result["details"]["python_event_us"]
+    assert event["n"] == 1 and abs(event["median"]) < 1e5, f"python_event_us: {event}"
+    assert "one Python update doing nothing" in p.stdout
 
 
 def test_bench_rejects_an_output_in_a_missing_folder(run_cli, tmp_path):

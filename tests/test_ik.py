@@ -72,20 +72,21 @@ def test_feasible_guess_is_returned_without_a_solve_and_equals_the_solver():
     for _ in range(5):
         rpy = rng.uniform(-0.05, 0.05, 3)
         p_WF = np.c_[p_BH[:, :2] + rng.uniform(-0.02, 0.02, (4, 2)), np.zeros(4)]
-        calls = len(solver.solve_times)
+        guesses = solver.feasible_guesses
         q, ok = solver.solve(p_WB, rpy, p_WF)
-        assert ok and len(solver.solve_times) == calls, "a feasible guess still called the solver"
+        assert ok and solver.feasible_guesses == guesses + 1, \
+            "a feasible guess still called the solver"
         q_solved, ok_solved = solver.solve(p_WB, rpy, p_WF, always_solve=True)
-        assert ok_solved and len(solver.solve_times) == calls + 1
+        assert ok_solved and solver.feasible_guesses == guesses + 1
         assert np.abs(q - q_solved).max() < 1e-9, \
             f"the solver moved a feasible guess by {np.abs(q - q_solved).max():.2e} rad"
     assert solver.feasible_guesses == 5
     # A foot past a joint limit's reach makes the guess infeasible: the solver runs.
     far = np.c_[p_BH[:, :2], np.zeros(4)]
     far[0] = [0.4, 0.3, 0.0]
-    calls = len(solver.solve_times)
     assert not solver.solve(p_WB, np.zeros(3), far)[1]
-    assert len(solver.solve_times) == calls + 1, "an infeasible guess skipped the solver"
+    assert solver.feasible_guesses == 5, "an infeasible guess skipped the solver"
+    assert len(solver.solve_times) == 11, "every solve() is timed"
 
 
 def test_ik_reports_failure_for_unreachable_target(solver):

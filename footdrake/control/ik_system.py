@@ -79,7 +79,8 @@ class FootIKSolver:
             self._options.SetOption(NloptSolver.id(), NloptSolver.MaxEvalName(),
                                     int(max_evaluations))
         self.solve_times: list[float] = []
-        """Wall time of every solver call [s]."""
+        """Wall time of every solve() [s]: the check of the guess, and the solver where
+        it runs."""
         self.feasible_guesses = 0
         """Solves answered by the closed-form guess, with no solver call (solve())."""
 
@@ -95,6 +96,7 @@ class FootIKSolver:
         and rough2: identical to the last bit).  That is most knots of a walk, and the
         check costs a tenth of a solve.  ``always_solve`` calls the solver anyway (the
         bench times it)."""
+        t0 = time.perf_counter()
         p_BF = feet_in_body(p_WF, p_WB, rpy_WB)
         for c, target in zip(self._constraints, p_BF, strict=True):
             c.evaluator().set_bounds(target - self._tol, target + self._tol)
@@ -105,11 +107,11 @@ class FootIKSolver:
         if not always_solve and self._ik.prog().CheckSatisfied(self._all_constraints, x_guess,
                                                                0.0):
             self.feasible_guesses += 1
+            self.solve_times.append(time.perf_counter() - t0)
             return q_guess.reshape(12), True
         # Quadratic error cost: reg * |x - x_guess|^2 = x'Qx/2 + b'x + c with Q = 2 reg I.
         self._cost.evaluator().UpdateCoefficients(
             self._Q, -2 * self._reg * x_guess, self._reg * x_guess @ x_guess)
-        t0 = time.perf_counter()
         result = self._solver.Solve(self._ik.prog(), x_guess, self._options)
         self.solve_times.append(time.perf_counter() - t0)
         x = result.GetSolution(self._q)
