@@ -203,10 +203,16 @@ def body_xy_in_support(p_WF: np.ndarray, swing_leg, margin: float) -> np.ndarray
     centroid = reduce_last(np.add, p_WF[..., :2].swapaxes(-1, -2)) * 0.25
     if tri.ndim == 2:
         return _body_xy_in_support_one(tri, centroid, margin)
+    return closest_point_in_triangle(centroid, shrink_triangle(tri, margin))
+
+
+def shrink_triangle(tri: np.ndarray, margin: float) -> np.ndarray:
+    """Triangles tri (..., 3, 2) shrunk by ``margin``: the points ``margin`` or more inside
+    them, which are the triangle scaled about its incentre by (r - margin) / r (the
+    incentre alone where the inradius r is below the margin)."""
     center, r = triangle_incenter(tri)
     scale = clip_inplace((r - margin) / np.maximum(r, 1e-9), 0.0, 1.0)
-    shrunk = center[..., None, :] + scale[..., None, None] * (tri - center[..., None, :])
-    return closest_point_in_triangle(centroid, shrunk)
+    return center[..., None, :] + scale[..., None, None] * (tri - center[..., None, :])
 
 
 def _body_xy_in_support_one(tri: np.ndarray, centroid: np.ndarray, margin: float) -> np.ndarray:

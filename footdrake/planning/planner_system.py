@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
+from footdrake.gait.crawl import shift_time
+from footdrake.gait.liftoff import LiftoffConfig, center_of_mass, liftoff_ready, recentred_swing
 from footdrake.planning.heading import prepare_heading
 from footdrake.planning.policy import FootholdPolicy
 from footdrake.planning.step_planner import PlannerState, PlanningProblem, next_step
@@ -32,11 +36,21 @@ class FootholdPlanner(LeafSystem):
     pose, with SimConfig.body_start's default).  Ticking only at step boundaries matters: every
     unrestricted update invalidates the whole diagram's state-dependent caches, the plant's
     contact solve included.
+
+    With ``liftoff`` enabled (gait/liftoff.py), a second periodic unrestricted update ticks
+    at each step's lift-off instant (``offset`` + the crawl's shift duration, every
+    period): where the measured centre of mass (from ``body_poses`` and the bodies'
+    masses) is less than ``liftoff.margin`` inside the measured stance feet's triangle, it
+    postpones the swing by one period and moves the body to bring the centre of mass that
+    far inside (gait.liftoff.recentred_swing), at most ``liftoff.max_waits`` times per
+    step.
     """
 
     def __init__(self, plant, model, policy: FootholdPolicy, problem: PlanningProblem,
-                 initial: PlannerState, period: float, offset: float = 0.0):
+                 initial: PlannerState, period: float, offset: float = 0.0,
+                 liftoff: LiftoffConfig | None = None):
         super().__init__()
+        self._liftoff = liftoff or LiftoffConfig()
         self._period = period
         self._offset = offset
         self._policy = policy
@@ -59,10 +73,19 @@ class FootholdPlanner(LeafSystem):
         self._shank_index = [int(plant.GetBodyByName(f"{leg}_shank", model).index())
                              for leg in LEGS]
         self._body_index = int(plant.GetBodyByName(BODY_NAME, model).index())
+        bodies = [plant.get_body(i) for i in plant.GetBodyIndices(model)]
+        self._mass_bodies = [int(b.index()) for b in bodies]
+        self._masses = np.array([b.default_mass() for b in bodies])
+        self._p_BoBcm = [np.asarray(b.default_com(), float) for b in bodies]
         self.body_poses_input = self.DeclareAbstractInputPort(
             "body_poses", plant.get_body_poses_output_port().Allocate())
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(initial))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, offset, self.UpdatePlan)
+        if self._liftoff.enabled:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                period, offset + problem.crawl.shift_duration, self.UpdateLiftoff)
+        self.liftoff_waits = 0
+        """Swings postponed by the lift-off gate in this run."""
         self.step_plan_output = self.DeclareAbstractOutputPort(
             "step_plan", lambda: AbstractValue.Make(initial.plan), self.CalcStepPlan,
             {self.abstract_state_ticket(self._state_index)})
@@ -83,6 +106,30 @@ class FootholdPlanner(LeafSystem):
         """(p_WB, rpy_WB) of the body, from the plant's body poses."""
         X_WB = self.body_poses_input.Eval(context)[self._body_index]
         return X_WB.translation().copy(), RollPitchYaw(X_WB.rotation()).vector()
+
+    def measured_com(self, context) -> np.ndarray:
+        """(3,) the robot's centre of mass, from the plant's body poses and the bodies'
+        default masses and centres of mass."""
+        poses = self.body_poses_input.Eval(context)
+        p = np.array([poses[i].multiply(c) for i, c in zip(self._mass_bodies, self._p_BoBcm,
+                                                             strict=True)])
+        return center_of_mass(p, self._masses)
+
+    def UpdateLiftoff(self, context, state):
+        ps = context.get_abstract_state(self._state_index).get_value()
+        plan = ps.plan
+        lifts_at = plan.t_start + shift_time(plan.duration, self._problem.crawl)
+        if (plan.swing_leg < 0 or abs(context.get_time() - lifts_at) > 1e-6
+                or ps.liftoff_waits >= self._liftoff.max_waits):
+            return
+        p_WCom, p_WF = self.measured_com(context), self.measured_feet(context)
+        if liftoff_ready(p_WCom, p_WF, plan.swing_leg, self._liftoff.margin):
+            return
+        self.liftoff_waits += 1
+        moved = recentred_swing(plan, context.get_time(), self._period, p_WCom, p_WF,
+                                self._liftoff.margin)
+        state.get_mutable_abstract_state(self._state_index).set_value(replace(
+            ps, plan=moved, liftoff_waits=ps.liftoff_waits + 1))
 
     def UpdatePlan(self, context, state):
         ps = context.get_abstract_state(self._state_index).get_value()

@@ -85,6 +85,9 @@ class PlannerState:
     handed_off: tuple[int, ...] = ()
     """The legs that handed their last turn to another leg (candidates_for_some_leg),
     which may not do so again before they step themselves."""
+    liftoff_waits: int = 0
+    """How many step periods the current plan's swing has waited for the measured centre
+    of mass (gait/liftoff.py; 0 for a new plan)."""
 
     def __deepcopy__(self, memo):
         # Immutable (frozen, arrays never written): pydrake copies abstract state on every
@@ -425,7 +428,7 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
         hold = standing_plan(feet, p_WB_start, rpy_start, plan.t_end, crawl.step_duration)
         return replace(ps, plan=replace(hold, index=plan.index + 1), footholds=footholds,
                        failed_actions=failed, stuck=True, chosen_unreachable=False,
-                       handed_off=())
+                       handed_off=(), liftoff_waits=0)
     k = candidate_index(policy.choose(state, candidates, problem.height_map, problem.goal_xy),
                         len(candidates))
     if latencies is not None:
@@ -447,4 +450,4 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
                         p_WB_start, rpy_start, p_WB_swing, rpy_swing, apex, k)
     return replace(ps, plan=new_plan, footholds=footholds, failed_actions=failed,
                    decisions=ps.decisions + 1, handed_off=handed_off,
-                   chosen_unreachable=not bool(candidates.reachable[k]))
+                   chosen_unreachable=not bool(candidates.reachable[k]), liftoff_waits=0)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from footdrake.errors import check_choice, check_ranges
 from footdrake.gait.body_pose import BodyPoseConfig
 from footdrake.gait.crawl import CrawlConfig
+from footdrake.gait.liftoff import LiftoffConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
 from footdrake.planning.heading import AvoidConfig
@@ -112,6 +113,10 @@ class SimConfig:
     """The body pose each swing holds, from one optimisation over the floating base and
     the twelve joints (gait/body_pose.py) when ``enabled``; off by default (the crawl's
     formula, gait/crawl.body_pose_for_step)."""
+    liftoff: LiftoffConfig = field(default_factory=LiftoffConfig)
+    """The lift-off gate (gait/liftoff.py): a swing foot stays down, one step period at a
+    time, until the measured centre of mass is inside the other feet's triangle; off by
+    default."""
     avoid: AvoidConfig = field(default_factory=AvoidConfig)
     """Heading around steps too high to climb, beyond the paper (planning/heading.py):
     where the perceived map shows a step higher than 5 cm in the way to the goal, the

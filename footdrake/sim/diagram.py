@@ -190,7 +190,8 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
         FootholdPlanner(plant, model, policy, problem,
                         PlannerState(standing_plan(pose.p_WF, pose.p_WB, pose.rpy_WB, 0.0,
                                                    config.settle_time)),
-                        period=config.crawl.step_duration, offset=config.settle_time))
+                        period=config.crawl.step_duration, offset=config.settle_time,
+                        liftoff=config.liftoff))
     gait = builder.AddNamedSystem("crawl_gait", CrawlGait(config.crawl, preview=config.ik_period))
     ik, hold, desired_state = AddFootIK(builder, config.ik_period, pc.time_step,
                                         config.ik_solver, config.ik_fallback)
