@@ -41,8 +41,8 @@ class FootholdPlanner(LeafSystem):
     at each step's lift-off instant (``offset`` + the crawl's shift duration, every
     period): where the measured centre of mass (from ``body_poses`` and the bodies'
     masses) is less than ``liftoff.margin`` inside the measured stance feet's triangle, it
-    postpones the swing by one period and moves the body to bring the centre of mass that
-    far inside (gait.liftoff.recentred_swing), at most ``liftoff.max_waits`` times per
+    postpones the swing by one period and moves the body to bring the centre of mass twice
+    that far inside (gait.liftoff.recentred_swing), at most ``liftoff.max_waits`` times per
     step.
     """
 
