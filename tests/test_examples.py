@@ -183,6 +183,9 @@ def test_missed_footholds_example_counts_every_step(tmp_path):
     assert f"on one level 0 of {steps}" in p.stdout, p.stdout
     assert f"swing apex out of reach: 0 of {steps} steps" in p.stdout, \
         f"flat ground: every swing apex is within reach: {p.stdout}"
+    assert f"predicted leg strikes (knee or shank below the perceived map): 0 of {steps}" \
+        in p.stdout, f"flat ground: no leg strikes the map: {p.stdout}"
+    assert "cleared by a higher apex: +1 cm 0, +2 cm 0, +3 cm 0" in p.stdout, p.stdout
     bad = tmp_path / "bad.yaml"
     bad.write_text("ik_fallback: freeze\n")
     p = _run("missed_footholds.py", "--config", bad, cwd=tmp_path)
@@ -235,7 +238,8 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     bad["walk_terrain.py"] += [("--terrain", tmp_path / "missing.json"),
                                ("--max-sim-time", -1), ("--policy", "nope")]
     bad["decision_latency.py"] += [("--time", 0)]
-    bad["missed_footholds.py"] += [("--seeds", -1), ("--config", tmp_path / "missing.yaml")]
+    bad["missed_footholds.py"] += [("--seeds", -1), ("--config", tmp_path / "missing.yaml"),
+                                   ("--raise", 0)]
     bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
     bad["trace_failures.py"] += [("--height", 0.5), ("--kind", "lava"), ("--falls", 0)]
     bad["climb_feasibility.py"] += [("--heights", 0), ("--lift", "jump")]

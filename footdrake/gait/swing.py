@@ -90,12 +90,28 @@ def swing_leg_clearance(height_map, leg: int, p_start: np.ndarray, p_end: np.nda
                         apex_z: np.ndarray, p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.ndarray:
     """Smallest clearance (k,) of ``leg``'s knee and shank above the perceived map along the
     swing paths p_start (3,) -> p_end (k, 3) with apexes apex_z (k,) (swing_positions), the
-    body held at p_WB, rpy_WB (3,) as during the swing [m].
+    body held at p_WB, rpy_WB (3,) as during the swing [m]: swing_leg_clearance_profile's
+    smallest over the path.
 
-    The leg is the closed-form leg (robot.kinematics.leg_points) at LEG_CHECK_FRACTIONS of
-    the path; each point, a capsule of radius LEG_RADIUS, is compared with the highest map
-    cell within LEG_RADIUS plus half a cell of it.  Negative: the knee or shank is predicted
-    to strike the terrain (the hind knees point forward, into a riser ahead of the foot).
+    Negative: the knee or shank is predicted to strike the terrain (the hind knees point
+    forward, into a riser ahead of the foot).
+    """
+    return swing_leg_clearance_profile(height_map, leg, p_start, p_end, apex_z, p_WB,
+                                       rpy_WB).min(-1)
+
+
+def swing_leg_clearance_profile(height_map, leg: int, p_start: np.ndarray, p_end: np.ndarray,
+                                apex_z: np.ndarray, p_WB: np.ndarray,
+                                rpy_WB: np.ndarray) -> np.ndarray:
+    """Clearance (k, len(LEG_CHECK_FRACTIONS)) of ``leg``'s knee and shank above the
+    perceived map at each of LEG_CHECK_FRACTIONS of the swing paths p_start (3,) ->
+    p_end (k, 3) with apexes apex_z (k,), the body held at p_WB, rpy_WB (3,) [m]: the
+    lowest of the knee and the SHANK_CHECK_FRACTIONS points there.
+
+    The leg is the closed-form leg (robot.kinematics.leg_points); each point, a capsule of
+    radius LEG_RADIUS, is compared with the highest map cell within LEG_RADIUS plus half a
+    cell of it (leg_clearance_map).  The first column is the leg at lift-off, the last at
+    touchdown: a swing path cannot change either.
     """
     path = swing_positions(p_start, p_end, apex_z, LEG_CHECK_FRACTIONS)  # (k, m, 3)
     knee, shank, _ = leg_points(leg, path, np.asarray(p_WB, float),
@@ -104,4 +120,4 @@ def swing_leg_clearance(height_map, leg: int, p_start: np.ndarray, p_end: np.nda
     pts = np.concatenate([knee[..., None, :], shank], -2)  # (k, m, 1 + shanks, 3)
     dilated = leg_clearance_map(height_map)
     clear = pts[..., 2] - LEG_RADIUS - dilated.height_at(pts[..., :2])
-    return clear.reshape(len(clear), -1).min(-1)
+    return clear.min(-1)

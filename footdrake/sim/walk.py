@@ -122,6 +122,8 @@ class WalkOutcome:
     """Every decision (planning.decision_log.Decision: candidates, scores, choice), for a
     walk saved as a recording (WalkConfig.html) or asked to keep them
     (WalkConfig.keep_decisions); empty otherwise."""
+    height_map: object | None = None
+    """The terrain as the planner perceived it (terrain.heightmap.HeightMap)."""
 
 
 def run_walk(config: WalkConfig) -> dict:
@@ -260,4 +262,4 @@ def _simulate_walk(config: WalkConfig, on_start=None) -> WalkOutcome:
                        walk.ik.failures,
                        dict(zip(CHANNELS, ms.collisions_by_channel, strict=True)),
                        stuck_replacements, list(walk.planner.landings),
-                       list(walk.planner.decisions or ()))
+                       list(walk.planner.decisions or ()), height_map)
