@@ -30,10 +30,10 @@ from pydrake.systems.framework import EventStatus
 
 from footdrake.cli import ArgumentParser, nonneg_int, positive_float, positive_int, run_script
 from footdrake.robot.model import JOINT_NAMES, LEGS
+from footdrake.sim.torques import effort_limit
 from footdrake.sim.walk import WalkConfig, simulate_walk
 
 SAMPLE_PERIOD = 0.01
-EFFORT_LIMIT = 4.0
 
 
 class Trace:
@@ -42,11 +42,13 @@ class Trace:
     def __init__(self):
         self.t, self.rpy, self.p_WB, self.forces, self.tau, self.falls = [], [], [], [], [], []
         self.parts: list[str] = []
+        self.limit_nm = float("nan")
         self._next = 0.0
 
     def attach(self, walk, simulator):
         self.walk = walk
         plant, model = walk.plant, walk.model
+        self.limit_nm = effort_limit(plant, model)
         inspector = walk.scene_graph.model_inspector()
         self._part_of = {}
         for body_index in plant.GetBodyIndices(model):
@@ -118,11 +120,12 @@ def describe_fall(trace: Trace, t_fall: float, window: float, outcome, height_ma
             if p.endswith("_foot")]
     lines.append("  struck the terrain: " + (", ".join(touched) or "no part but the feet"))
     lines.append("  peak foot forces: " + ", ".join(feet))
-    at_limit = np.abs(tau[w]) >= 0.99 * EFFORT_LIMIT
+    at_limit = np.abs(tau[w]) >= 0.99 * trace.limit_nm
     peak = np.abs(tau[w]).max(axis=0)
     worst = np.argsort(-peak)[:4]
     lines.append("  joints: " + ", ".join(
-        f"{JOINT_NAMES[j]} {peak[j]:.2f} N m ({100 * at_limit[:, j].mean():.0f} % at 4 N m)"
+        f"{JOINT_NAMES[j]} {peak[j]:.2f} N m "
+        f"({100 * at_limit[:, j].mean():.0f} % at {trace.limit_nm:g} N m)"
         for j in worst))
     steps = [d for d in outcome.decisions if d.t_start <= t_fall]
     if steps:

@@ -84,8 +84,6 @@ class FootholdPlanner(LeafSystem):
         if self._liftoff.enabled:
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 period, offset + problem.crawl.shift_duration, self.UpdateLiftoff)
-        self.liftoff_waits = 0
-        """Swings postponed by the lift-off gate in this run."""
         self.step_plan_output = self.DeclareAbstractOutputPort(
             "step_plan", lambda: AbstractValue.Make(initial.plan), self.CalcStepPlan,
             {self.abstract_state_ticket(self._state_index)})
@@ -125,7 +123,6 @@ class FootholdPlanner(LeafSystem):
         p_WCom, p_WF = self.measured_com(context), self.measured_feet(context)
         if liftoff_ready(p_WCom, p_WF, plan.swing_leg, self._liftoff.margin):
             return
-        self.liftoff_waits += 1
         moved = recentred_swing(plan, context.get_time(), self._period, p_WCom, p_WF,
                                 self._liftoff.margin)
         state.get_mutable_abstract_state(self._state_index).set_value(replace(
