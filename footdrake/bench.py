@@ -54,17 +54,14 @@ def _bare_plant(terrain, sim):
     """(builder, plant, model): a DiagramBuilder holding a walk's plant on ``terrain`` (its
     time step, contact model and friction from SimConfig ``sim``), finalized, with no
     other system."""
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.framework import DiagramBuilder
 
-    from footdrake.sim.diagram import AddQuadruped
+    from footdrake.sim.diagram import AddQuadruped, AddWalkPlant
     from footdrake.terrain.scene import AddTerrain
 
     pc = sim.plant
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=pc.time_step, discrete_contact_approximation=pc.discrete_contact_approximation,
-        contact_model=pc.contact_model), builder)
+    plant, _ = AddWalkPlant(builder, pc)
     AddTerrain(plant, terrain, pc.friction)
     model = AddQuadruped(plant, pc)
     plant.Finalize()

@@ -553,3 +553,34 @@ def test_a_step_starts_from_the_measured_body_pose_its_yaw_unwrapped():
     planned = next_step(PlannerState(step), feet, NominalPolicy(),
                         replace(problem, body_start="planned"), measured_body=measured)
     np.testing.assert_array_equal(planned.plan.p_WB_start, step.p_WB_step)
+
+
+def test_crawl_gait_computes_a_plans_knot_targets_once_per_plan():
+    # CrawlGait on a bare context: its knot_targets port depends on the plan alone, so a
+    # later time reads the same table (no recomputation); a new plan makes a new one.
+    from pydrake.common.value import AbstractValue
+
+    from footdrake.gait.gait_system import CrawlGait
+    from footdrake.gait.knots import knot_targets
+    from footdrake.gait.plan import StepPlan
+
+    crawl = CrawlConfig()
+    gait = CrawlGait(crawl, knot_period=0.04)
+    context = gait.CreateDefaultContext()
+    feet = np.c_[np.array([[0.12, 0.06], [0.12, -0.06], [-0.12, 0.06], [-0.12, -0.06]]),
+                 np.zeros(4)]
+    body = np.array([0.0, 0.0, 0.105])
+    plan = StepPlan(1, 3, 0.4, crawl.step_duration, feet, feet[3] + [0.06, 0.0, 0.0], body,
+                    np.zeros(3), body + [0.01, 0.01, 0.0], np.zeros(3), 0.04)
+    gait.step_plan_input.FixValue(context, AbstractValue.Make(plan))
+    context.SetTime(0.44)
+    first = gait.knot_targets_output.Eval(context)
+    context.SetTime(0.6)
+    assert gait.knot_targets_output.Eval(context) is first, \
+        "the knot table must not be recomputed as time passes under one plan"
+    want = knot_targets(plan, crawl, 0.04, 0.04)
+    assert first.k_first == want.k_first and len(first.targets) == len(want.targets)
+    assert all(np.array_equal(a.p_WF, b.p_WF) and np.array_equal(a.p_WB, b.p_WB)
+               for a, b in zip(first.targets, want.targets, strict=True))
+    gait.step_plan_input.FixValue(context, AbstractValue.Make(replace(plan, apex_z=0.06)))
+    assert gait.knot_targets_output.Eval(context) is not first, "a new plan, a new table"

@@ -6,6 +6,10 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from footdrake.control.ik_system import FootIK, FootIKSolver
+from footdrake.gait.crawl import CrawlConfig
+from footdrake.gait.knots import knot_targets
+from footdrake.gait.plan import StepPlan, gait_targets
+from footdrake.planning.step_planner import standing_plan
 from footdrake.robot.kinematics import feet_in_body, nearest_leg_angles, rpy_to_matrix
 from footdrake.robot.model import (
     FOOT_FRAMES,
@@ -164,8 +168,9 @@ def test_foot_ik_where_ik_fails_moves_by_its_fallback(fallback):
     targets = feet.copy()
     targets[0] = [0.4, 0.3, 0.0]
     targets[3] += [0.02, 0.0, 0.0]  # RH moves 2 cm forward, well within reach
-    ik.body_pose_input.FixValue(context, np.r_[p_WB, 0.0, 0.0, 0.0])
-    ik.foot_positions_input.FixValue(context, targets.reshape(12))
+    # A standing plan holds the targets at every knot.
+    ik.knot_targets_input.FixValue(context, knot_targets(
+        standing_plan(targets, p_WB, np.zeros(3), 0.0, 1.0), CrawlConfig(), 0.04, 0.04))
     ik.joint_positions_input.FixValue(context, q_now)
     v = ik.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
     assert ik.failures == 1, "an unreachable foot is an IK failure and must be counted"
@@ -189,3 +194,57 @@ def test_foot_ik_where_ik_fails_moves_by_its_fallback(fallback):
 def test_foot_ik_rejects_an_unknown_fallback():
     with pytest.raises(ValueError, match="IK fallback"):
         FootIK(fallback="freeze")
+
+
+def test_foot_ik_solves_a_plans_knots_once_and_as_each_knot_alone_would():
+    # A swing plan: FootIK's updates at its knots, in turn, against FootIKSolver on each
+    # knot's targets alone (the per-knot IK the batch replaces).
+    p_WB = np.array([0.0, 0.0, 0.105])
+    feet = _standing_feet(p_WB)
+    crawl = CrawlConfig()
+    target = feet[0] + [0.06, 0.0, 0.02]
+    plan = StepPlan(1, 0, 0.2, crawl.step_duration, feet, target, p_WB, np.zeros(3),
+                    p_WB + [0.01, -0.01, 0.0], np.zeros(3), 0.05)
+    table = knot_targets(plan, crawl, 0.04, 0.04)
+    ik = FootIK(period=0.04, plant_time_step=0.002)
+    context = ik.CreateDefaultContext()
+    ik.knot_targets_input.FixValue(context, table)
+    q_now = legs_inverse_kinematics(feet_in_body(feet, p_WB, np.zeros(3)))[0].reshape(12)
+    ik.joint_positions_input.FixValue(context, q_now)
+    alone = FootIKSolver()
+    knots = [k * 0.04 for k in range(5, 17)]  # 0.2 s to 0.64 s: the whole step
+    for t in knots:
+        context.SetTime(t)
+        v = ik.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
+        g = gait_targets(plan, t + 0.04, crawl)
+        q_alone, ok = alone.solve(g.p_WB, g.rpy_WB, g.p_WF)
+        assert ok, f"the test plan's targets should be reachable (t = {t})"
+        assert np.abs(q_now + v * (0.04 - 0.002) - q_alone).max() < 1e-12, \
+            f"the knot at t = {t} must carry the command to its own IK solution"
+    assert len(ik.solver.solve_times) == len(table.targets), \
+        "every knot of the plan is solved once, in one batch, however many updates read it"
+    # A knot time off the table's grid is solved on the spot.
+    context.SetTime(0.43)
+    ik.EvalUniquePeriodicDiscreteUpdate(context)
+    assert len(ik.solver.solve_times) == len(table.targets) + 1
+
+
+def test_knot_targets_match_the_plan_at_every_knot_bit_for_bit():
+    crawl = CrawlConfig()
+    feet = _standing_feet(np.zeros(3))
+    plan = StepPlan(3, 2, 1.0, crawl.step_duration, feet, feet[2] + [0.05, 0.01, 0.03],
+                    np.array([0.0, 0.0, 0.1]), np.zeros(3), np.array([0.02, 0.0, 0.1]),
+                    np.array([0.0, 0.05, 0.0]), 0.06)
+    table = knot_targets(plan, crawl, 0.04, 0.04)
+    k_first, k_last = table.k_first, table.k_first + len(table.targets) - 1
+    assert k_first * 0.04 < plan.t_start and k_last * 0.04 > plan.t_end, \
+        "the table must cover every knot from the plan's start to its end"
+    for k in range(k_first - 3, k_last + 4):
+        t = 0.0 + k * 0.04  # how Drake times a periodic event with no offset
+        want = gait_targets(plan, t + 0.04, crawl)
+        got = table.at(t)
+        assert (table.index(t) is not None) == (k_first <= k <= k_last)
+        for name in ("p_WB", "rpy_WB", "p_WF", "contact_allowed"):
+            assert np.array_equal(getattr(got, name), getattr(want, name)), \
+                f"{name} at knot {k} differs from the plan's own targets"
+    assert table.index(1.02) is None, "a time between knots is not a knot"

@@ -90,20 +90,18 @@ def test_recovered_state_keeps_counts():
 
 
 def _standing_diagram(terrain, pose_override=None, duration=0.5):
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
     from footdrake.monitor.contact_monitor import ContactMonitor
     from footdrake.sim.config import SimConfig
-    from footdrake.sim.diagram import AddQuadruped, set_robot_pose, standing_pose
+    from footdrake.sim.diagram import AddQuadruped, AddWalkPlant, set_robot_pose, standing_pose
     from footdrake.terrain.scene import AddTerrain
 
     cfg = SimConfig()
     b = DiagramBuilder()
-    plant, sg = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=0.002, discrete_contact_approximation="sap", contact_model="point"), b)
+    plant, sg = AddWalkPlant(b, cfg.plant)
     ids = AddTerrain(plant, terrain)
     model = AddQuadruped(plant, cfg.plant)
     plant.Finalize()

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import NloptSolver, SnoptSolver, SolverOptions
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 from pydrake.systems.primitives import DiscreteTimeIntegrator, Multiplexer
 
+from footdrake.gait.knots import placeholder_knot_targets
 from footdrake.robot.kinematics import feet_in_body, nearest_leg_angles
 from footdrake.robot.model import (
     BODY_NAME,
@@ -118,6 +121,18 @@ class FootIKSolver:
         return x[self._order], bool(result.is_success())
 
 
+@dataclass(frozen=True, eq=False)
+class KnotSolutions:
+    """FootIK's IK of one KnotTargets table: ``q[i]`` (12, JOINT_NAMES order) and whether
+    it succeeded, ``ok[i]``, for the table's knot i."""
+
+    q: np.ndarray
+    ok: np.ndarray
+
+    def __deepcopy__(self, memo):
+        return self  # immutable: pydrake copies cached abstract values on every set
+
+
 class FootIK(LeafSystem):
     """Turns gait targets into joint velocity commands that reach the IK solution.
 
@@ -125,17 +140,23 @@ class FootIK(LeafSystem):
 
         name: FootIK
         input_ports:
-        - body_pose_desired
-        - foot_positions_desired
+        - knot_targets
         - joint_positions_commanded
         output_ports:
         - joint_velocities_desired
 
-    ``body_pose_desired`` is (x, y, z, roll, pitch, yaw) of the body, ``foot_positions_desired``
-    the 12 coordinates of the four feet's contact points (LF RF LH RH), both for the *next*
-    knot: the gait previews its targets one ``period`` ahead.  A periodic discrete update
-    solves IK (FootIKSolver) for that knot every ``period`` seconds and outputs the constant
-    joint velocity that carries ``joint_positions_commanded`` there by the next knot.
+    ``knot_targets`` is the gait's gait.knots.KnotTargets: for every knot of the current
+    plan (one every ``period`` seconds) the body pose and the four feet's contact points
+    (LF RF LH RH) of the *next* knot.  A periodic discrete update at each knot outputs the
+    constant joint velocity that carries ``joint_positions_commanded`` to the IK solution
+    (FootIKSolver) of its targets by the next knot.
+
+    The IK of a plan's knots is solved in one batch, the first time a knot of the plan
+    needs it: the cache entry ``knot_solutions`` depends on ``knot_targets`` alone, so Drake
+    recomputes it once per plan, and each knot's update only looks its angles up.  Solved
+    back to back, the knots run warm (a knot's IK solved alone between plant steps runs
+    several times slower); the angles are the same, since each solve depends on its own
+    targets only.  A knot time the table does not hold is solved on the spot.
 
     AddFootIK closes that loop with Drake's (C++) DiscreteTimeIntegrator at the plant step:
     the commanded joint positions then move linearly between knots (a first-order hold) and
@@ -163,24 +184,42 @@ class FootIK(LeafSystem):
         self._fallback = fallback
         self.solver = FootIKSolver(tolerance, solver=solver)
         self.failures = 0
-        self.body_pose_input = self.DeclareVectorInputPort("body_pose_desired", 6)
-        self.foot_positions_input = self.DeclareVectorInputPort("foot_positions_desired", 12)
+        self.knot_targets_input = self.DeclareAbstractInputPort(
+            "knot_targets", AbstractValue.Make(placeholder_knot_targets()))
         self.joint_positions_input = self.DeclareVectorInputPort("joint_positions_commanded", 12)
+        self._solutions = self.DeclareCacheEntry(
+            "knot_solutions",
+            ValueProducer(allocate=lambda: AbstractValue.Make(KnotSolutions(np.zeros((0, 12)),
+                                                                            np.zeros(0, bool))),
+                          calc=self.CalcKnotSolutions),
+            {self.knot_targets_input.ticket()})
         self._state_index = self.DeclareDiscreteState(np.zeros(12))  # the velocity command
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self.UpdateIK)
         self.joint_velocities_output = self.DeclareStateOutputPort(
             "joint_velocities_desired", self._state_index)
 
+    def CalcKnotSolutions(self, context, value):
+        solved = [self.solver.solve(g.p_WB, g.rpy_WB, g.p_WF)
+                  for g in self.knot_targets_input.Eval(context).targets]
+        value.set_value(KnotSolutions(np.array([q for q, _ in solved]).reshape(-1, 12),
+                                      np.array([ok for _, ok in solved], bool)))
+
     def UpdateIK(self, context, discrete_state):
+        t = context.get_time()
+        knots = self.knot_targets_input.Eval(context)
+        i = knots.index(t)
+        g = knots.at(t)
+        if i is not None:
+            solutions = self._solutions.Eval(context)
+            q_next, ok = solutions.q[i], bool(solutions.ok[i])
+        else:
+            q_next, ok = self.solver.solve(g.p_WB, g.rpy_WB, g.p_WF)
         v_old = context.get_discrete_state(self._state_index).get_value()
-        pose = self.body_pose_input.Eval(context)
-        p_WF = self.foot_positions_input.Eval(context).reshape(4, 3)
         q_now = self.joint_positions_input.Eval(context)
-        q_next, ok = self.solver.solve(pose[:3], pose[3:], p_WF)
         if not ok:
             self.failures += 1
             if self._fallback == "nearest":
-                q_next = nearest_leg_angles(feet_in_body(p_WF, pose[:3], pose[3:])).reshape(12)
+                q_next = nearest_leg_angles(feet_in_body(g.p_WF, g.p_WB, g.rpy_WB)).reshape(12)
             else:
                 q_next = q_now + self._h * v_old  # where this step's integration leaves it
         # The integrator's update at this instant still uses v_old (all discrete updates

@@ -109,3 +109,9 @@ def gait_targets(plan: StepPlan, t: float, cfg: CrawlConfig) -> GaitTargets:
         p_WF[plan.swing_leg] = swing_position(plan.p_WF[plan.swing_leg], plan.p_WF_target,
                                               plan.apex_z, s)
     return GaitTargets(p_WB, rpy, p_WF, contact_allowed(plan, t, cfg), s)
+
+
+def placeholder_plan() -> StepPlan:
+    """A standing plan at the origin: the model value of abstract ports carrying plans."""
+    z = np.zeros(3)
+    return StepPlan(0, -1, 0.0, 1.0, np.zeros((4, 3)), z, z, z, z, z, 0.0)

@@ -42,6 +42,26 @@ from footdrake.terrain.scene import AddTerrain
 from footdrake.terrain.terrain import Terrain
 
 
+def AddWalkPlant(builder, config: PlantConfig):
+    """Adds the walk's MultibodyPlant and SceneGraph (``config``'s time step and contact
+    model) to ``builder``; returns (plant, scene_graph).
+
+    The plant's output ports are computed from its current state, not sampled at each step
+    (``use_sampled_output_ports=False``): with samples, every plant step is an unrestricted
+    update, after which Drake's Simulator asks every system for its witness functions, a
+    call into Python for each Python system of the diagram.  That cost about 11 us a plant
+    step for the first Python system (docs/performance.md).  The dynamics are the same; the
+    contact results a system reads at time t are then those of the step from t, where the
+    samples held those of the step to t."""
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=config.time_step,
+                             discrete_contact_approximation=config.discrete_contact_approximation,
+                             contact_model=config.contact_model,
+                             use_sampled_output_ports=False), builder)
+    plant.set_name("plant")
+    return plant, scene_graph
+
+
 def AddQuadruped(plant, config: PlantConfig, faults: FaultConfig | None = None):
     """Adds models/quadruped.urdf with PD gains on every actuator, and the payload and weak
     legs of ``faults`` if any; returns the model."""
@@ -175,11 +195,7 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
     """
     builder = DiagramBuilder()
     pc = config.plant
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=pc.time_step,
-                             discrete_contact_approximation=pc.discrete_contact_approximation,
-                             contact_model=pc.contact_model), builder)
-    plant.set_name("plant")
+    plant, scene_graph = AddWalkPlant(builder, pc)
     terrain_ids = AddTerrain(plant, terrain, pc.friction)
     model = AddQuadruped(plant, pc, config.faults)
     plant.Finalize()
@@ -192,15 +208,15 @@ def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
                                                    config.settle_time)),
                         period=config.crawl.step_duration, offset=config.settle_time,
                         liftoff=config.liftoff))
-    gait = builder.AddNamedSystem("crawl_gait", CrawlGait(config.crawl, preview=config.ik_period))
+    gait = builder.AddNamedSystem("crawl_gait",
+                                  CrawlGait(config.crawl, knot_period=config.ik_period))
     ik, hold, desired_state = AddFootIK(builder, config.ik_period, pc.time_step,
                                         config.ik_solver, config.ik_fallback)
     monitor = builder.AddNamedSystem(
         "contact_monitor", ContactMonitor(plant, scene_graph, model, terrain_ids, config.monitor))
     builder.Connect(plant.get_body_poses_output_port(), planner.body_poses_input)
     builder.Connect(planner.step_plan_output, gait.step_plan_input)
-    builder.Connect(gait.body_pose_output, ik.body_pose_input)
-    builder.Connect(gait.foot_positions_output, ik.foot_positions_input)
+    builder.Connect(gait.knot_targets_output, ik.knot_targets_input)
     builder.Connect(desired_state, plant.get_desired_state_input_port(model))
     builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_input)
     builder.Connect(plant.get_state_output_port(), monitor.plant_state_input)
