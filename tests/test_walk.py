@@ -351,3 +351,29 @@ def test_a_walk_settles_before_each_step_onto_and_off_a_box(tmp_path):
             f"a step rising {rise:.3f} m lasted {d.duration} s"
     assert out.record["falls"] == 0, out.record
     assert out.record["distance_m"] > 0.5, out.record
+
+
+def test_the_walks_plant_steps_are_discrete_updates_not_unrestricted_ones():
+    # AddWalkPlant turns the plant's output sampling off: each sampled step would be an
+    # unrestricted update, after which the Simulator calls into every Python system for
+    # its witness functions.  0.3 s of standing: 150 plant steps, and no other
+    # unrestricted update than the planner's (none before its first tick at settle_time).
+    from pydrake.systems.analysis import Simulator
+
+    from footdrake.planning.policy import NominalPolicy
+    from footdrake.sim.config import SimConfig
+    from footdrake.sim.diagram import MakeWalkDiagram, set_walk_pose, standing_pose
+    from footdrake.terrain.builtin import get_builtin
+
+    cfg = SimConfig()
+    terrain = get_builtin("flat")
+    pose = standing_pose(terrain, np.zeros(2), 0.0, cfg)
+    walk = MakeWalkDiagram(cfg, terrain, NominalPolicy(), cfg.perception.perceive(terrain, 0),
+                           np.array(terrain.goal), pose)
+    simulator = Simulator(walk.diagram)
+    set_walk_pose(walk, simulator.get_mutable_context(), pose)
+    simulator.AdvanceTo(0.3)
+    assert cfg.settle_time > 0.3, "the test assumes the planner does not tick in 0.3 s"
+    assert simulator.get_num_unrestricted_updates() == 0, \
+        "plant steps must not be unrestricted updates (sampled output ports)"
+    assert simulator.get_num_discrete_updates() >= 150, "the plant steps every 2 ms"
