@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -83,8 +82,10 @@ class ContactMonitor(LeafSystem):
             "metrics", BasicVector(3), self.CalcMetrics,
             {self.discrete_state_ticket(self._state_index)})
 
-    def channel_forces(self, contact_results) -> np.ndarray:
-        """(13,) total terrain contact force per channel."""
+    def channel_forces(self, contact_results) -> list:
+        """Total terrain contact force per channel, a list of 13 floats.  Plain Python
+        floats throughout: arithmetic on numpy scalars, and an array at the end, took
+        twice the time of the pybind reads themselves."""
         forces = [0.0] * len(CHANNELS)
         channel, terrain = self._channel, self._terrain
         for i in range(contact_results.num_point_pair_contacts()):
@@ -98,14 +99,15 @@ class ContactMonitor(LeafSystem):
             else:
                 continue
             if ch is not None:
-                fx, fy, fz = info.contact_force()
+                fx, fy, fz = info.contact_force().tolist()
                 forces[ch] += math.sqrt(fx * fx + fy * fy + fz * fz)
-        return np.array(forces)
+        return forces
 
     def UpdateMonitor(self, context, discrete_state):
         forces = self.channel_forces(self.contact_results_input.Eval(context))
         i = self._quaternion_start
-        roll, pitch = roll_pitch_from_quaternion(*self.plant_state_input.Eval(context)[i:i + 4])
+        roll, pitch = roll_pitch_from_quaternion(
+            *self.plant_state_input.Eval(context)[i:i + 4].tolist())
         tilted = max(abs(roll), abs(pitch)) > self._max_tilt
         x = update_monitor_vector(context.get_discrete_state(self._state_index).get_value(),
                                   context.get_time(), forces,

@@ -125,7 +125,7 @@ def update_monitor_vector(x, t: float, forces, contact_allowed, tilted: bool,
     passes its input port's evaluation that way and skips it on most updates.
     """
     n = len(CHANNELS)
-    x = list(x)
+    x = x.tolist() if isinstance(x, np.ndarray) else list(x)  # floats, not numpy scalars
     collisions, falls, fallen = x[2 * n], x[2 * n + 1], x[2 * n + 2] > 0.5
     on_level, off_level, debounce = cfg.on_force, cfg.off_force, cfg.debounce - 1e-9
     for ch in range(n):
