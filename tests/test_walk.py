@@ -377,3 +377,24 @@ def test_the_walks_plant_steps_are_discrete_updates_not_unrestricted_ones():
     assert simulator.get_num_unrestricted_updates() == 0, \
         "plant steps must not be unrestricted updates (sampled output ports)"
     assert simulator.get_num_discrete_updates() >= 150, "the plant steps every 2 ms"
+
+
+def test_a_finished_walk_frees_its_diagram():
+    # pydrake keeps any diagram with a Python system alive for good (drake #22515, #23161);
+    # simulate_walk releases it (sim/diagram.release_walk_diagram).  If a pydrake release
+    # changes the bookkeeping this relies on, the plant stays alive and this fails.
+    import gc
+    import weakref
+
+    kept = {}
+
+    def keep(walk, simulator):
+        kept["plant"] = weakref.ref(walk.plant)
+        kept["diagram"] = weakref.ref(walk.diagram)
+
+    out = simulate_walk(WalkConfig(terrain="flat", policy="nominal", seed=0, max_sim_time=0.5),
+                        on_start=keep)
+    gc.collect()
+    assert out.record["sim_time_s"] == pytest.approx(0.5)
+    assert kept["diagram"]() is None and kept["plant"]() is None, \
+        "a finished walk's diagram and plant must be freed (about 5 MB a walk otherwise)"

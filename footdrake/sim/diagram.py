@@ -179,6 +179,32 @@ class WalkDiagram:
         return PlannerState(standing_plan(pose.p_WF, pose.p_WB, pose.rpy_WB, t, duration))
 
 
+_PYDRAKE_PEERS = "_pydrake_internal_ref_cycle_peers"
+"""Where pydrake (1.51) keeps the Python references that tie a diagram, its builder and its
+systems together (bindings/pydrake/common/ref_cycle_pybind)."""
+
+
+def release_walk_diagram(walk: WalkDiagram) -> None:
+    """Frees a finished walk's diagram, which pydrake would otherwise keep for good.
+
+    A Python LeafSystem's callbacks are bound methods held by its own C++ part, a cycle the
+    garbage collector cannot see, and pydrake ties every system of a diagram to the diagram
+    and its builder: so a diagram with a Python system is never freed (drake issues #22515
+    and #23161), about 5 MB a walk here, which a worker running hundreds of walks would
+    accumulate (joblib's workers were restarted for it, with a warning).  This drops the
+    diagram's and its systems' pydrake ties and empties footdrake's Python systems, after
+    which the diagram, its plant and its scene graph are freed once nothing else holds
+    them; the emptied Python systems stay behind (under 0.2 MB a walk).  The walk's
+    systems must not be used afterwards.  tests/test_walk.py checks that the plant is
+    freed, so a pydrake that changes this bookkeeping is noticed."""
+    for system in [walk.diagram, *walk.diagram.GetSystems()]:
+        attributes = getattr(system, "__dict__", {})
+        if type(system).__module__.startswith("footdrake."):
+            attributes.clear()  # one of ours: its ports, solver, policy and map too
+        elif _PYDRAKE_PEERS in attributes:
+            attributes[_PYDRAKE_PEERS].clear()
+
+
 def MakeWalkDiagram(config: SimConfig, terrain: Terrain, policy: FootholdPolicy,
                     height_map: HeightMap, goal_xy: np.ndarray, pose: StandingPose,
                     meshcat=None) -> WalkDiagram:

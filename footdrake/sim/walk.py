@@ -24,6 +24,7 @@ from footdrake.sim.config import SimConfig, gives_up
 from footdrake.sim.diagram import (
     MakeWalkDiagram,
     WalkDiagram,
+    release_walk_diagram,
     replacement_pose,
     set_walk_pose,
     standing_pose,
@@ -258,8 +259,11 @@ def _simulate_walk(config: WalkConfig, on_start=None) -> WalkOutcome:
         "realtime_factor": round(sim_time / wall, 3) if wall > 0 else None,
         "mean_speed_m_s": round(distance / sim_time, 4) if sim_time > 0 else 0.0,
     }
-    return WalkOutcome(record, list(walk.planner.latencies), list(walk.ik.solver.solve_times),
-                       walk.ik.failures,
-                       dict(zip(CHANNELS, ms.collisions_by_channel, strict=True)),
-                       stuck_replacements, list(walk.planner.landings),
-                       list(walk.planner.decisions or ()), height_map)
+    outcome = WalkOutcome(record, list(walk.planner.latencies),
+                          list(walk.ik.solver.solve_times), walk.ik.failures,
+                          dict(zip(CHANNELS, ms.collisions_by_channel, strict=True)),
+                          stuck_replacements, list(walk.planner.landings),
+                          list(walk.planner.decisions or ()), height_map)
+    del simulator, context
+    release_walk_diagram(walk)
+    return outcome
