@@ -208,11 +208,12 @@ class FootIK(LeafSystem):
         t = context.get_time()
         knots = self.knot_targets_input.Eval(context)
         i = knots.index(t)
-        g = knots.at(t)
         if i is not None:
+            g = knots.targets[i]
             solutions = self._solutions.Eval(context)
             q_next, ok = solutions.q[i], bool(solutions.ok[i])
         else:
+            g = knots.at(t)
             q_next, ok = self.solver.solve(g.p_WB, g.rpy_WB, g.p_WF)
         v_old = context.get_discrete_state(self._state_index).get_value()
         q_now = self.joint_positions_input.Eval(context)

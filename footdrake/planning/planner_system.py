@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RollPitchYaw
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from footdrake.gait.crawl import shift_time
 from footdrake.gait.liftoff import LiftoffConfig, center_of_mass, liftoff_ready, recentred_swing
@@ -117,12 +117,14 @@ class FootholdPlanner(LeafSystem):
         ps = context.get_abstract_state(self._state_index).get_value()
         plan = ps.plan
         lifts_at = plan.t_start + shift_time(plan.duration, self._problem.crawl)
+        # DidNothing: Drake then leaves the state as it is, and the plan's dependents (the
+        # gait's knot table, the IK's solutions) keep their cached values.
         if (plan.swing_leg < 0 or abs(context.get_time() - lifts_at) > 1e-6
                 or ps.liftoff_waits >= self._liftoff.max_waits):
-            return
+            return EventStatus.DidNothing()
         p_WCom, p_WF = self.measured_com(context), self.measured_feet(context)
         if liftoff_ready(p_WCom, p_WF, plan.swing_leg, self._liftoff.margin):
-            return
+            return EventStatus.DidNothing()
         moved = recentred_swing(plan, context.get_time(), self._period, p_WCom, p_WF,
                                 self._liftoff.margin)
         state.get_mutable_abstract_state(self._state_index).set_value(replace(
@@ -131,7 +133,7 @@ class FootholdPlanner(LeafSystem):
     def UpdatePlan(self, context, state):
         ps = context.get_abstract_state(self._state_index).get_value()
         if context.get_time() < ps.plan.t_end - 1e-9:
-            return
+            return EventStatus.DidNothing()  # the step still runs (UpdateLiftoff)
         new = next_step(ps, self.measured_feet(context), self._policy, self._problem,
                         self.latencies, self.landings, self.measured_body(context),
                         self.decisions)

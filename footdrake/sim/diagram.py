@@ -190,11 +190,11 @@ def release_walk_diagram(walk: WalkDiagram) -> None:
     A Python LeafSystem's callbacks are bound methods held by its own C++ part, a cycle the
     garbage collector cannot see, and pydrake ties every system of a diagram to the diagram
     and its builder: so a diagram with a Python system is never freed (drake issues #22515
-    and #23161), about 5 MB a walk here, which a worker running hundreds of walks would
+    and #23161), about 4.4 MB a walk here, which a worker running hundreds of walks would
     accumulate (joblib's workers were restarted for it, with a warning).  This drops the
     diagram's and its systems' pydrake ties and empties footdrake's Python systems, after
     which the diagram, its plant and its scene graph are freed once nothing else holds
-    them; the emptied Python systems stay behind (under 0.2 MB a walk).  The walk's
+    them; the emptied Python systems stay behind (about 0.45 MB a walk in all).  The walk's
     systems must not be used afterwards.  tests/test_walk.py checks that the plant is
     freed, so a pydrake that changes this bookkeeping is noticed."""
     for system in [walk.diagram, *walk.diagram.GetSystems()]:
