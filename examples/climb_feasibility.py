@@ -5,9 +5,10 @@
 The hardest moment of a static crawl onto a step is the second hind leg's: three feet stand
 on top (both front feet and the other hind foot just past the edge), the centre of mass
 must stay inside their triangle, and the swinging hind foot stands on the ground behind
-the riser with its knee pointing forward, toward the riser.  For each step height and each
-distance of that foot behind the riser, and a few spacings of the feet on top, this asks the
-body-pose program (gait/body_pose.py: support with margin, limits with margin, the swing
+the riser with its knee pointing forward, toward the riser (the bundled robot's; with
+$FOOTDRAKE_URDF naming examples/knees_back_robot.py's robot, it points back).  For each
+step height and each distance of that foot behind the riser, and a few spacings of the feet
+on top, this asks the body-pose program (gait/body_pose.py: support with margin, limits with margin, the swing
 target within reach, knees, shanks and body clear of the step) for a pose, and then
 whether the knee stays clear while the foot lifts straight up to the apex from that pose
 (the crawl's swing path, gait/swing.py, by the closed-form leg).  The program finds one

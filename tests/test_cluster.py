@@ -36,6 +36,8 @@ def test_a_worker_with_another_version_model_or_plugin_is_named():
     assert "tcp://b" in fingerprint_problem(mine, {"tcp://a": mine, "tcp://b": other})
     assert "model_sha256" in fingerprint_problem(
         dict(mine, model_sha256="abc"), {"tcp://a": mine})
+    assert "robot_sha256" in fingerprint_problem(
+        dict(mine, robot_sha256="abc"), {"tcp://a": mine}), "a worker walking another robot"
     plugin = dict(mine, plugins={"p.py": "123"})
     assert "p.py" in fingerprint_problem(plugin, {"tcp://a": dict(plugin, plugins={})})
     assert "no workers" in fingerprint_problem(mine, {})

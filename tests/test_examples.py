@@ -212,6 +212,18 @@ def test_climb_feasibility_example_finds_the_4cm_climb_and_not_the_8cm_one(tmp_p
     assert grid["4"] > 0 and grid["8"] == 0, p.stdout
 
 
+def test_python_budget_example_prints_the_three_rates(tmp_path):
+    # Short walks: the bare plant and the walk with and without the monitor's samples, each
+    # row a real-time factor, its ratio to the bare plant, and the wall time per sim second.
+    p = _run("python_budget.py", "--repeats", 1, "--time", 0.4, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = [line.rsplit(None, 3) for line in p.stdout.splitlines()[1:]]
+    assert sorted(r[0] for r in rows) == ["bare plant standing", "walk",
+                                          "walk, monitor every 0.5 s"], p.stdout
+    assert len(rows) == 3 and all(float(x) > 0 for r in rows for x in r[1:]), p.stdout
+    assert float(rows[0][2]) == 1.0, "the bare plant's own ratio is 1"
+
+
 def test_peak_torques_example_writes_one_row_per_walk(tmp_path):
     # Two short walks on flat ground (nominal, seeds 0 and 1): one csv row each, below the
     # URDF's 4 N m, and the table's one cell.

@@ -311,6 +311,28 @@ def test_evaluate_resumes_and_refuses_other_config(tmp_path, fake_sim):
     assert fake_sim == []
 
 
+def test_evaluate_refuses_records_of_another_robot(tmp_path, fake_sim, monkeypatch):
+    from footdrake.robot.variants import hind_knees_back
+
+    out = tmp_path / "out"
+    _eval(out)
+    run = out / "runs" / "flat__expert__seed1.json"
+    doc = json.loads(run.read_text())
+    assert doc["config"]["robot_sha256"] == ev.file_sha256(ev.bundled_urdf_path())
+    # A record from before the robot was recorded was walked by the bundled robot.
+    del doc["config"]["robot_sha256"]
+    run.write_text(json.dumps(doc))
+    fake_sim.clear()
+    _eval(out)
+    assert fake_sim == [], "a record without the robot's hash is the bundled robot's"
+    robot = tmp_path / "knees_back.urdf"
+    robot.write_text(hind_knees_back(ev.bundled_urdf_path().read_text()))
+    monkeypatch.setattr(ev, "urdf_path", lambda: robot)  # as $FOOTDRAKE_URDF would
+    with pytest.raises(InputError, match="config.robot_sha256"):
+        _eval(out)
+    assert fake_sim == []
+
+
 def test_evaluate_passes_its_sim_config_and_refuses_records_of_another(tmp_path, fake_sim):
     from dataclasses import asdict, replace
 

@@ -141,7 +141,7 @@ def test_nearest_leg_angles_are_exact_in_reach_and_best_effort_beyond_it():
     far[0] = p_BH[0] + [0.0, 0.0, -0.25]
     q = nearest_leg_angles(far)
     assert np.array_equal(q[1:], q_cf[1:]), "the legs in reach must not move"
-    foot = leg_forward_kinematics(q[0])
+    foot = leg_forward_kinematics(q[0], 0)
     assert np.linalg.norm(foot) == pytest.approx(THIGH_LENGTH + SHANK_LENGTH, abs=1e-9), \
         "a leg reaching for a target beyond its length should be fully stretched"
     assert np.linalg.norm(foot - [0.0, 0.0, -0.25]) == pytest.approx(0.25 - 0.13, abs=1e-9), \
@@ -181,11 +181,11 @@ def test_foot_ik_where_ik_fails_moves_by_its_fallback(fallback):
     expected = nearest_leg_angles(feet_in_body(targets, p_WB, np.zeros(3))).reshape(12)
     assert np.abs(q_at_knot - expected).max() < 1e-12, \
         "'nearest' must carry the command to nearest_leg_angles by the next knot"
-    rh = leg_forward_kinematics(q_at_knot[9:].reshape(3)) + p_BH[3] + p_WB
+    rh = leg_forward_kinematics(q_at_knot[9:].reshape(3), 3) + p_BH[3] + p_WB
     assert np.abs(rh - FOOT_RADIUS * np.array([0, 0, 1]) - targets[3]).max() < 1e-9, \
         "a leg in reach must still follow its target where another leg's IK fails"
-    lf_before = leg_forward_kinematics(q_now[:3]) + p_BH[0]
-    lf_after = leg_forward_kinematics(q_at_knot[:3]) + p_BH[0]
+    lf_before = leg_forward_kinematics(q_now[:3], 0) + p_BH[0]
+    lf_after = leg_forward_kinematics(q_at_knot[:3], 0) + p_BH[0]
     target_B = targets[0] + [0, 0, FOOT_RADIUS] - p_WB
     assert np.linalg.norm(lf_after - target_B) < np.linalg.norm(lf_before - target_B) - 0.01, \
         "the unreachable foot should move toward its target, not stay put"

@@ -467,16 +467,21 @@ def test_cli_show_writes_self_contained_html(tmp_path):
 
 
 def test_standing_pose_puts_feet_on_the_ground():
-    from footdrake.robot.model import leg_forward_kinematics, legs_inverse_kinematics, p_BH
+    from footdrake.robot.model import (
+        ALL_LEGS,
+        leg_forward_kinematics,
+        legs_inverse_kinematics,
+        p_BH,
+    )
     from footdrake.sim.config import SimConfig
     from footdrake.sim.diagram import standing_pose
 
     pose = standing_pose(get_builtin("terrain1"), np.zeros(2), 0.0, SimConfig())
     q = pose.q_joints.reshape(4, 3)
     assert pose.rpy_WB[2] == 0.0 and pose.p_WB[2] == pytest.approx(0.105)
-    feet_z = pose.p_WB[2] + (p_BH + leg_forward_kinematics(q))[:, 2]
+    feet_z = pose.p_WB[2] + (p_BH + leg_forward_kinematics(q, ALL_LEGS))[:, 2]
     np.testing.assert_allclose(feet_z, 0.01, atol=1e-9, err_msg="foot spheres rest on z = 0")
-    _, ok = legs_inverse_kinematics(p_BH + leg_forward_kinematics(q))
+    _, ok = legs_inverse_kinematics(p_BH + leg_forward_kinematics(q, ALL_LEGS))
     assert ok.all(), "the standing pose must respect Table 1's limits"
 
 

@@ -94,15 +94,18 @@ def open_client(spec: ClusterSpec):
 
 def fingerprint(model_path: str | None, plugin_files: Sequence[str]) -> dict:
     """What a worker must share with the client: footdrake's version, the SHA-256 of the
-    model file and of each plugin source file (None where the file is missing there)."""
+    model file, of the robot file (robot.model.urdf_path) and of each plugin source file
+    (None where the file is missing there)."""
     import footdrake
     from footdrake.io import file_sha256
 
     def sha(path):
         return file_sha256(path) if path is not None and os.path.isfile(path) else None
 
+    from footdrake.robot.model import urdf_path
+
     return {"footdrake_version": footdrake.__version__, "model_sha256": sha(model_path),
-            "plugins": {p: sha(p) for p in plugin_files}}
+            "robot_sha256": sha(urdf_path()), "plugins": {p: sha(p) for p in plugin_files}}
 
 
 def fingerprint_problem(mine: dict, workers: dict[str, dict]) -> str | None:
@@ -110,7 +113,7 @@ def fingerprint_problem(mine: dict, workers: dict[str, dict]) -> str | None:
     if not workers:
         return "the cluster has no workers"
     for address, theirs in sorted(workers.items()):
-        for key in ("footdrake_version", "model_sha256"):
+        for key in ("footdrake_version", "model_sha256", "robot_sha256"):
             if theirs.get(key) != mine[key]:
                 return (f"worker {address} has {key} {theirs.get(key)!r}, this command "
                         f"{mine[key]!r}")

@@ -47,6 +47,7 @@ from footdrake.planning.registry import (
     policy_label,
     policy_source_sha256,
 )
+from footdrake.robot.model import bundled_urdf_path, urdf_path
 from footdrake.sim.record import record_problem
 from footdrake.terrain.builtin import resolve_terrain
 
@@ -58,7 +59,7 @@ TEST_TERRAINS = ("terrain1", "terrain2", "terrain3", "terrain4")
 # The fields of a run's configuration that must agree between a recorded run and a
 # rerun for the recorded result to be reused.
 _CHECKED_CONFIG = ("model_sha256", "max_sim_time", "terrain_sha256", "policy_sha256", "sim",
-                   "footdrake_version")
+                   "footdrake_version", "robot_sha256")
 
 OUTPUT_FILES = ("runs.csv", "runs.json", "summary.json", "tables.md", "collisions.png",
                 "falls.png")
@@ -236,6 +237,8 @@ def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> d
                          f"{spec.terrain!r} {spec.policy!r} {spec.seed}")
     for key in _CHECKED_CONFIG:
         recorded = cfg.get(key, {} if key == "sim" else None)
+        if key == "robot_sha256" and recorded is None:
+            recorded = file_sha256(bundled_urdf_path())  # recorded before another could be
         if key == "sim" and isinstance(recorded, dict):
             # Records from before the SimConfig was recorded were made with the defaults,
             # and so were those from before one of its settings existed, except where a
@@ -412,6 +415,7 @@ def run_grid(specs: Sequence[RunSpec], *, model: str | None = None, jobs: int = 
     policies = list(dict.fromkeys(spec.policy for spec in specs))
     terrain_hashes = _validate_terrains(terrains)
     model_path, model_sha = resolve_model(model)
+    robot_sha = file_sha256(urdf_path())  # the robot walked: $FOOTDRAKE_URDF or the bundled one
     policy_hashes = {p: policy_source_sha256(p) for p in policies}
     if model_path is not None and set(policies) & set(LEARNED_POLICIES):
         from footdrake.learning.model import load_model
@@ -434,6 +438,7 @@ def run_grid(specs: Sequence[RunSpec], *, model: str | None = None, jobs: int = 
             "max_sim_time": max_sim_time,
             "sim": sim_dict,
             "footdrake_version": footdrake.__version__,
+            "robot_sha256": robot_sha,
         }
 
     def html_for(spec: RunSpec) -> Path | None:

@@ -33,6 +33,7 @@ from footdrake.errors import check_ranges
 from footdrake.gait.crawl import triangle_incenter
 from footdrake.robot.kinematics import rpy_to_matrix
 from footdrake.robot.model import (
+    ALL_LEGS,
     BODY_SIZE,
     FOOT_RADIUS,
     SHANK_LENGTH,
@@ -138,6 +139,6 @@ def body_pose_error(pose: BodyPose, p_WF: np.ndarray) -> np.ndarray:
     """(4,) distance [m] of each foot of ``pose``'s legs from its contact point p_WF (4, 3),
     by forward kinematics in numpy (for tests and checks)."""
     R = rpy_to_matrix(pose.rpy_WB)
-    p_HF = leg_forward_kinematics(pose.q_joints.reshape(4, 3))
+    p_HF = leg_forward_kinematics(pose.q_joints.reshape(4, 3), ALL_LEGS)
     p_W = pose.p_WB + (p_BH + p_HF) @ R.T - np.array([0, 0, FOOT_RADIUS])
     return np.linalg.norm(p_W - np.asarray(p_WF, float), axis=1)

@@ -14,6 +14,7 @@ from footdrake.robot.model import (
     SHANK_LENGTH,
     THIGH_LENGTH,
     leg_ik_angles,
+    leg_ik_geometry,
     legs_inverse_kinematics,
     limit_bounds,
     p_BH,
@@ -96,7 +97,7 @@ def leg_ik(p_BF: np.ndarray, leg, limits_margin: float = 0.05, reach_margin: flo
     """Closed-form IK of one leg per element: foot centres p_BF (..., 3), leg indices
     (broadcast): (q (..., 3), reachable (...)).  The planner calls it for hundreds of points
     per decision, in one batch."""
-    phi, t1, t2, d2, ok = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
+    phi, t1, t2, d2, ok = leg_ik_angles(p_BF - p_BH[leg], leg)
     q = np.empty(phi.shape + (3,))
     q[..., 0], q[..., 1], q[..., 2] = phi, t1, t2
     return q, reach_ok((phi, t1, t2), d2, ok, limit_bounds(leg, limits_margin), reach_margin)
@@ -130,7 +131,8 @@ def leg_points(leg: int, p_WF: np.ndarray, p_WB: np.ndarray, R_WB: np.ndarray,
     """
     p_WB = np.asarray(p_WB, float)
     p_BF = points_in_body(np.asarray(p_WF, float), p_WB, R_WB)
-    phi, t1, _, d2, _ = leg_ik_angles(p_BF - p_BH[leg], KNEE_SIGN[leg])
+    # Angles about +y, whichever way the leg's joints turn (robot.model.AXIS_SIGN).
+    phi, t1, _, d2, _ = leg_ik_geometry(p_BF - p_BH[leg], KNEE_SIGN[leg])
     c1 = np.cos(t1)
     knee_B = p_BH[leg] + THIGH_LENGTH * np.stack([-np.sin(t1), np.sin(phi) * c1,
                                                   -np.cos(phi) * c1], -1)
