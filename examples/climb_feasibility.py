@@ -8,8 +8,9 @@ must stay inside their triangle, and the swinging hind foot stands on the ground
 the riser with its knee pointing forward, toward the riser (the bundled robot's; with
 $FOOTDRAKE_URDF naming examples/knees_back_robot.py's robot, it points back).  For each
 step height and each distance of that foot behind the riser, and a few spacings of the feet
-on top, this asks the body-pose program (gait/body_pose.py: support with margin, limits with margin, the swing
-target within reach, knees, shanks and body clear of the step) for a pose, and then
+on top, this asks the body-pose program (gait/body_pose.py: support with margin, limits
+with margin, the swing target within reach, knees, shanks and body clear of the step) for
+a pose, and then
 whether the knee stays clear while the foot lifts straight up to the apex from that pose
 (the crawl's swing path, gait/swing.py, by the closed-form leg).  The program finds one
 local optimum; ``--search`` also tries every body pose on a grid (x, y, height, pitch,
@@ -19,6 +20,12 @@ clear of the step standing, and the swing knee clear along the lift and the trav
 apex.  It prints one line per height and distance: how many of the spacings give a
 feasible pose, how many of those also lift clear, and (``--search``) how many grid poses
 pass every check, over all spacings.  The map is exact here: no perception noise.
+
+``--yaw DEG`` (0 to 75) turns the placement (the feet and the grid's body poses) by DEG
+about the swinging foot, the riser staying where it is: the robot meeting the riser at that
+angle instead of head on (planning/crossing.py), the other hind foot and the front feet
+then farther onto the top; the swing target lies along the turned heading, as far onto the
+top as head on.
 """
 
 from __future__ import annotations
@@ -107,16 +114,27 @@ def in_step(points: np.ndarray, height: float) -> np.ndarray:
     return points[..., 2] < ground + LEG_RADIUS
 
 
-def search_clear_poses(p_WF, target, height, apex) -> int:
-    """How many SEARCH_GRID body poses pass every --search check (the module docstring)."""
+def turned(points: np.ndarray, pivot: np.ndarray, yaw: float) -> np.ndarray:
+    """Points (..., 3) turned by ``yaw`` about the vertical through ``pivot`` (3,)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    d = np.asarray(points, float) - pivot
+    out = np.array(d)
+    out[..., 0] = c * d[..., 0] - s * d[..., 1]
+    out[..., 1] = s * d[..., 0] + c * d[..., 1]
+    return out + pivot
+
+
+def search_clear_poses(p_WF, target, height, apex, yaw: float = 0.0) -> int:
+    """How many SEARCH_GRID body poses pass every --search check (the module docstring);
+    the grid turned by ``yaw`` about the swinging foot."""
     from itertools import product
 
     from footdrake.gait.crawl import stance_triangle, support_margin
     from footdrake.robot.kinematics import leg_ik
 
     grid = np.array(list(product(*SEARCH_GRID.values())))
-    p_WB = grid[:, :3]
-    rpy = np.column_stack([grid[:, 4], grid[:, 3], np.zeros(len(grid))])
+    p_WB = turned(grid[:, :3], p_WF[SWING_LEG], yaw)
+    rpy = np.column_stack([grid[:, 4], grid[:, 3], np.full(len(grid), yaw)])
     R = rpy_to_matrix(rpy)
     ok = support_margin(p_WB[:, :2], np.broadcast_to(stance_triangle(p_WF, SWING_LEG),
                                                      (len(grid), 3, 2))) >= 0.02
@@ -142,7 +160,12 @@ def main():
                    help="the swing's lift: straight up (the crawl's) or an arc about the hip")
     p.add_argument("--search", action="store_true",
                    help="also try every body pose of a grid (closed-form checks)")
+    p.add_argument("--yaw", type=float, default=0.0,
+                   help="the robot's heading off the riser's normal [deg], 0 to 75 (default 0)")
     args = p.parse_args()
+    if not 0.0 <= args.yaw <= 75.0:
+        p.error(f"argument --yaw: {args.yaw:g} is not between 0 and 75")
+    yaw = np.radians(args.yaw)
     crawl = CrawlConfig()
     optimizer = BodyPoseOptimizer(BodyPoseConfig(enabled=True))
     n_grid = int(np.prod([len(v) for v in SEARCH_GRID.values()])) * len(FRONT_AHEAD)
@@ -157,7 +180,13 @@ def main():
                 p_WF = np.array([[x_rh + ahead, 0.10, h], [x_rh + ahead - 0.03, -0.10, h],
                                  [-b - 0.01, 0.10, 0.0], [x_rh, -0.10, h]])
                 target = np.array([0.04, 0.10, h])
-                p_g, rpy_g = body_pose_for_step(p_WF, SWING_LEG, 0.0, crawl)
+                pivot = p_WF[SWING_LEG]
+                p_WF = turned(p_WF, pivot, yaw)
+                # The swing travels along the heading to the same distance onto the top.
+                travel = (target[0] - pivot[0]) / np.cos(yaw)
+                target = pivot + travel * np.array([np.cos(yaw), np.sin(yaw), 0.0])
+                target[2] = h
+                p_g, rpy_g = body_pose_for_step(p_WF, SWING_LEG, yaw, crawl)
                 pose = optimizer.solve(p_WF, SWING_LEG, target, hm, p_g, rpy_g,
                                        crawl.body_height, crawl.max_body_tilt)
                 apex = h + crawl.step_clearance
@@ -166,7 +195,7 @@ def main():
                     lifts += knee_clear_on_lift(pose.p_WB, pose.rpy_WB, p_WF[SWING_LEG],
                                                 target, apex, h, args.lift)
                 if args.search:
-                    searched += search_clear_poses(p_WF, target, h, apex)
+                    searched += search_clear_poses(p_WF, target, h, apex, yaw)
             print(f"{h * 100:4.0f} cm  {b * 100:4.0f} cm  {feasible:13d}  {lifts:15d}"
                   + (f"  {searched:22d}" if args.search else ""))
 

@@ -254,7 +254,7 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
                                    ("--raise", 0)]
     bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
     bad["trace_failures.py"] += [("--height", 0.5), ("--kind", "lava"), ("--falls", 0)]
-    bad["climb_feasibility.py"] += [("--heights", 0), ("--lift", "jump")]
+    bad["climb_feasibility.py"] += [("--heights", 0), ("--lift", "jump"), ("--yaw", 80)]
     bad["peak_torques.py"] += [("--out", tmp_path / "t", "--terrains", "nope"),
                                ("--out", tmp_path / "t", "--ladder-heights", 0.5),
                                ("--out", tmp_path / "t", "--policies", "nope")]

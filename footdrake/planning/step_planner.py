@@ -16,6 +16,7 @@ from footdrake.gait.crawl import CRAWL_ORDER, CrawlConfig, next_swing_leg, step_
 from footdrake.gait.plan import StepPlan
 from footdrake.gait.swing import swing_apex
 from footdrake.planning.candidates import CandidateConfig, make_candidates
+from footdrake.planning.crossing import CrossConfig, crossing_heading
 from footdrake.planning.decision_log import make_decision
 from footdrake.planning.heading import AvoidConfig, angle_difference, avoiding_heading
 from footdrake.planning.policy import FootholdPolicy, candidate_index
@@ -139,6 +140,9 @@ class PlanningProblem:
     avoid: AvoidConfig | None = None
     """SimConfig.avoid: heading around steps too high to climb (planning/heading.py);
     None heads for the goal always."""
+    cross: CrossConfig | None = None
+    """SimConfig.cross: crossing high steps at an angle to their risers
+    (planning/crossing.py); None heads for the goal."""
     body_pose: object | None = None
     """A gait.body_pose_optimizer.BodyPoseOptimizer when SimConfig.body_pose is enabled:
     the chosen step's swing body pose comes from it (optimised_swing_pose); None keeps
@@ -156,6 +160,7 @@ class PlanningProblem:
                                recovery_other_legs=config.recovery_other_legs,
                                recovery_stance_heading=config.recovery_stance_heading,
                                body_start=config.body_start, avoid=config.avoid,
+                               cross=config.cross,
                                body_pose=_body_pose_optimizer(config))
 
 
@@ -416,6 +421,9 @@ def next_step(ps: PlannerState, measured_p_WF: np.ndarray, policy: FootholdPolic
     centroid = feet[:, :2].mean(0)
     detour = avoiding_heading(problem.height_map, problem.goal_xy, centroid, rpy_start[2],
                               problem.avoid)
+    if detour is None:
+        detour = crossing_heading(problem.height_map, problem.goal_xy, centroid, rpy_start[2],
+                                  problem.cross)
     if detour is None:
         yaw = heading_toward(problem.goal_xy, centroid, rpy_start[2], problem.max_yaw_rate)
     else:

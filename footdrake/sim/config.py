@@ -10,6 +10,7 @@ from footdrake.gait.crawl import CrawlConfig
 from footdrake.gait.liftoff import LiftoffConfig
 from footdrake.monitor.events import MonitorConfig
 from footdrake.planning.candidates import CandidateConfig
+from footdrake.planning.crossing import CrossConfig
 from footdrake.planning.heading import AvoidConfig
 from footdrake.planning.step_planner import BODY_STARTS, RECOVERY_BODY_DROP, RECOVERY_TURN
 from footdrake.sim.faults import FaultConfig
@@ -123,6 +124,11 @@ class SimConfig:
     robot heads down the shortest way around it.  ``avoid: {step_height: 0}`` turns it off
     (as walks were before 2026-12-17's evening).  On terrains whose steps are all lower,
     the built-in ones included, walks are the same with it as without."""
+    cross: CrossConfig = field(default_factory=CrossConfig)
+    """Crossing high steps at an angle to their risers, beyond the paper
+    (planning/crossing.py): where the perceived map shows a step higher than
+    ``cross.step_height`` near the feet on the way to the goal, the robot heads
+    ``cross.angle`` off the riser's normal; off by default (``step_height: 0``)."""
     ik_period: float = 0.04
     """IK knot spacing [s]: every ik_period the IK solves for the gait's targets one period
     ahead and the joint targets are interpolated toward them.  The crawl's default phase
