@@ -41,8 +41,10 @@ class CrossConfig:
     step_height: float = 0.0
     """A jump between neighbouring cells of the median-filtered perceived map higher than
     this is a riser to cross at an angle [m]; 0 (the default) heads for the goal."""
-    angle: float = 0.6
-    """How far off the riser's normal the robot heads while crossing it [rad]."""
+    angle: float = 1.0
+    """How far off the riser's normal the robot heads while crossing it [rad] (on the
+    ladder's development seeds 0.6 gained nothing, 0.8 some, 1.0 and 1.2 the most;
+    docs/findings.md)."""
     ahead: float = 0.35
     """How far ahead of the feet's centroid, toward the goal, a riser starts the crossing
     [m]: the crawl turns by at most 0.08 rad a step, so it needs several steps to turn."""
