@@ -43,6 +43,13 @@ avoid:                      # heading around steps too high to climb (planning/h
   half_width: 0.16          # how far the body centre keeps from such a step
   max_offset: 1.0           # the farthest from the goal's direction it heads [rad]
   offset_step: 0.1          # the spacing of the headings tried [rad]
+cross:                      # crossing high risers at an angle (planning/crossing.py)
+  step_height: 0.0          # a jump higher than this, rising toward the goal, is crossed (0: off; measured 0.045)
+  angle: 1.0                # how far off the riser's normal the robot heads [rad]
+  ahead: 0.35               # how far ahead of the feet a riser starts the crossing
+  behind: 0.2               # how far behind the feet it still holds it
+  half_width: 0.15          # half the corridor's width
+  side_hold: 0.1            # a heading this far off the normal keeps its side [rad]
 faults:                     # what else goes wrong, unknown to the planner (sim/faults.py)
   payload_mass: 0.0         # a payload welded to the body [kg]
   payload_offset: [0.0, 0.0, 0.0]  # where, in the body frame from its centre [m]
