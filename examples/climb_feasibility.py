@@ -116,12 +116,7 @@ def in_step(points: np.ndarray, height: float) -> np.ndarray:
 
 def turned(points: np.ndarray, pivot: np.ndarray, yaw: float) -> np.ndarray:
     """Points (..., 3) turned by ``yaw`` about the vertical through ``pivot`` (3,)."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    d = np.asarray(points, float) - pivot
-    out = np.array(d)
-    out[..., 0] = c * d[..., 0] - s * d[..., 1]
-    out[..., 1] = s * d[..., 0] + c * d[..., 1]
-    return out + pivot
+    return pivot + (np.asarray(points, float) - pivot) @ rpy_to_matrix(np.array([0, 0, yaw])).T
 
 
 def search_clear_poses(p_WF, target, height, apex, yaw: float = 0.0) -> int:

@@ -15,6 +15,7 @@ summary.json, tables.md, collisions.png, falls.png.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import re
 from collections.abc import Sequence
@@ -238,7 +239,7 @@ def _load_done(path: Path, spec: RunSpec, run_config: dict, runs_dir: Path) -> d
     for key in _CHECKED_CONFIG:
         recorded = cfg.get(key, {} if key == "sim" else None)
         if key == "robot_sha256" and recorded is None:
-            recorded = file_sha256(bundled_urdf_path())  # recorded before another could be
+            recorded = _bundled_robot_sha256()  # recorded before another could be
         if key == "sim" and isinstance(recorded, dict):
             # Records from before the SimConfig was recorded were made with the defaults,
             # and so were those from before one of its settings existed, except where a
@@ -276,6 +277,12 @@ def _legacy_sim_dict() -> dict:
     from footdrake.sim.config import SimConfig
 
     return dataclasses.asdict(SimConfig()) | SimConfig.MADE_BEFORE_IT_EXISTED
+
+
+@functools.cache
+def _bundled_robot_sha256() -> str:
+    """The bundled robot file's SHA-256, read once (every legacy record on a resume asks)."""
+    return file_sha256(bundled_urdf_path())
 
 
 def _config_difference(recorded, current: dict) -> str:

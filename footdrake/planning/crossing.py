@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from footdrake.errors import check_ranges
-from footdrake.planning.heading import angle_difference, blocked_cells
+from footdrake.planning.heading import angle_difference, blocked_cells, median_filtered
 from footdrake.terrain.heightmap import HeightMap
 
 
@@ -74,12 +74,11 @@ def riser_normal(height_map: HeightMap, cells: np.ndarray) -> np.ndarray | None:
     vanishes."""
 
     def build(hm: HeightMap):
-        from scipy.ndimage import gaussian_filter, median_filter
+        from scipy.ndimage import gaussian_filter
 
         # Smoothed over a few cells: a riser at an angle to the grid is a staircase of
         # cells, whose raw gradient points along the grid's axes.
-        h = median_filter(np.asarray(hm.heights, float), size=3, mode="nearest")
-        h = gaussian_filter(h, sigma=2.0, mode="nearest")
+        h = gaussian_filter(median_filtered(hm), sigma=2.0, mode="nearest")
         gy, gx = np.gradient(h, hm.resolution)
         return np.stack([gx, gy], -1)
 
@@ -130,14 +129,13 @@ def crossing_heading(height_map: HeightMap, goal_xy: np.ndarray, p_xy: np.ndarra
     p = np.asarray(p_xy, float)[:2]
     d = np.asarray(goal_xy, float)[:2] - p
     goal = math.atan2(d[1], d[0])
-    cells = steps & corridor_cells(height_map, p, goal, config)
-    n = riser_normal(height_map, cells) if cells.any() else None
+    n = riser_normal(height_map, steps & corridor_cells(height_map, p, goal, config))
     if n is None:
         return None
     normal = math.atan2(n[1], n[0])
     off_goal = angle_difference(goal, normal)
-    if abs(off_goal) >= math.pi / 2:
-        return None  # a step down: met head on
+    # A step down lies more than pi/2 off the normal (which points up it), beyond any
+    # angle (at most 1.4 rad), so it is met head on too.
     if abs(off_goal) >= config.angle:
         return None
     off_now = angle_difference(yaw_now, normal)

@@ -67,15 +67,27 @@ class AvoidConfig:
         return self.step_height > 0
 
 
+def median_filtered(height_map: HeightMap) -> np.ndarray:
+    """(ny, nx) the perceived map's heights median-filtered over 3 x 3 cells, so that
+    perception noise does not make a step (computed once per map; read-only)."""
+
+    def build(hm: HeightMap) -> np.ndarray:
+        from scipy.ndimage import median_filter
+
+        h = median_filter(np.asarray(hm.heights, float), size=3, mode="nearest")
+        h.setflags(write=False)
+        return h
+
+    return height_map.derived(("median_filtered",), build)
+
+
 def blocked_cells(height_map: HeightMap, step_height: float) -> np.ndarray:
     """(ny, nx) bool: the cells on either side of a jump higher than ``step_height``
     between neighbouring cells of the median-filtered map (computed once per map and
     height)."""
 
     def build(hm: HeightMap) -> np.ndarray:
-        from scipy.ndimage import median_filter
-
-        h = median_filter(np.asarray(hm.heights, float), size=3, mode="nearest")
+        h = median_filtered(hm)
         blocked = np.zeros(h.shape, bool)
         for axis in (0, 1):
             jump = np.abs(np.diff(h, axis=axis)) > step_height
