@@ -44,7 +44,8 @@ avoid:                      # heading around steps too high to climb (planning/h
   max_offset: 1.0           # the farthest from the goal's direction it heads [rad]
   offset_step: 0.1          # the spacing of the headings tried [rad]
 cross:                      # crossing high risers at an angle (planning/crossing.py)
-  step_height: 0.0          # a jump higher than this, rising toward the goal, is crossed (0: off; measured 0.045)
+  step_height: 0.0          # a jump higher than this, rising toward the goal, is crossed
+                            # (0: off; measured 0.045)
   angle: 1.0                # how far off the riser's normal the robot heads [rad]
   ahead: 0.35               # how far ahead of the feet a riser starts the crossing
   behind: 0.2               # how far behind the feet it still holds it
@@ -65,12 +66,19 @@ give_up:                    # end a walk that makes no progress
   progress: 0.05            # with less progress than this since the first of them [m]
 ik_period: 0.04             # IK knot spacing
 ik_solver: nlopt            # nlopt | snopt
-ik_fallback: nearest        # where IK fails: nearest (each leg as near its target as it goes) | hold
-body_start: measured        # each step starts from: measured (the body pose the plant reports) | planned (the previous plan's)
+ik_fallback: nearest        # where IK fails: nearest (each leg as near its target as it goes)
+                            # | hold
+body_start: measured        # each step starts from: measured (the body pose the plant reports)
+                            # | planned (the previous plan's)
 settle_time: 0.32           # standing before the first step and after a re-placement
 check_period: 0.1           # how often the run loop checks for the goal and falls
-recovery_spacing_scale: 1.0 # >1: a wider grid before a robot with no reachable foothold is stuck
-recovery_body_drop: 0.02    # lower the body by half of this, then all of it [m], before that (0: not)
-recovery_turn: 0.16         # then turn the body by 0.04, 0.08, ... up to this [rad], toward the goal first (0: not)
-recovery_stance_heading: true  # then turn the body to the heading the stance points along (false: not)
-recovery_other_legs: false  # true: then try the other legs, in crawl order, and swing the first that reaches a foothold
+recovery_spacing_scale: 1.0 # >1: a wider grid before a robot with no reachable foothold is
+                            # stuck
+recovery_body_drop: 0.02    # lower the body by half of this, then all of it [m], before that
+                            # (0: not)
+recovery_turn: 0.16         # then turn the body by 0.04, 0.08, ... up to this [rad], toward
+                            # the goal first (0: not)
+recovery_stance_heading: true  # then turn the body to the heading the stance points along
+                               # (false: not)
+recovery_other_legs: false  # true: then try the other legs, in crawl order, and swing the
+                            # first that reaches a foothold
