@@ -89,6 +89,24 @@ def test_no_crossing_heading_where_none_is_needed():
         "a riser more than `behind` behind the feet no longer holds the crossing"
 
 
+def test_a_step_down_ahead_does_not_end_the_climb_of_the_step_up_behind():
+    # A mesa whose 0.45 m top puts its step down in the corridor while the hind feet
+    # (about 0.12 m behind the centroid) still climb the step up: only the riser that
+    # rises toward the goal counts, so the crossing holds.
+    res = 0.01
+    xs = np.arange(-2.0, 2.0, res)
+    X, _ = np.meshgrid(xs, xs)
+    H = np.where((X > 0.0) & (X < 0.45), 0.06, 0.0)
+    H = H + np.random.default_rng(0).normal(0.0, 0.002, H.shape)
+    hm = HeightMap(np.array([-2.0, -2.0]), res, H)
+    goal = np.array([1.6, 0.0])
+    for x in (-0.3, 0.0, 0.1, 0.15, 0.2):
+        assert crossing_heading(hm, goal, np.array([x, 0.0]), 0.6, ON) == \
+            pytest.approx(0.6, abs=0.03), f"feet's centroid at x = {x} m: still climbing"
+    assert crossing_heading(hm, goal, np.array([0.3, 0.0]), 0.6, ON) is None, \
+        "past the step up, the step down ahead is met head on"
+
+
 def test_bad_settings_name_the_field():
     with pytest.raises(ConfigRangeError, match="angle"):
         CrossConfig(angle=2.0)

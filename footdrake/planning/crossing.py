@@ -17,7 +17,8 @@ the oracle: 4 of 6 without a fall head on, 5 and 6 of 6 at 30 and 45 degrees), a
 crossing at an angle carries the robot sideways.
 
 The riser's normal is the principal direction of the perceived map's gradient over the
-corridor's step cells (its structure tensor), the map median-filtered over 3 x 3 cells as
+corridor's step cells that rise toward the goal (its structure tensor: a step down ahead on a
+short top, or the far side of a gap, is left out), the map median-filtered over 3 x 3 cells as
 planning/heading.blocked_cells filters it, so that perception noise does not make a step,
 then smoothed over a few cells.
 """
@@ -67,11 +68,9 @@ class CrossConfig:
         return self.step_height > 0
 
 
-def riser_normal(height_map: HeightMap, cells: np.ndarray) -> np.ndarray | None:
-    """The unit xy normal (2,) of the risers at ``cells`` ((ny, nx) bool) of the perceived
-    map, pointing up them: the principal eigenvector of the structure tensor of its
-    smoothed gradient there, of the sign the map rises along; None where the gradient
-    vanishes."""
+def smoothed_gradient(height_map: HeightMap) -> np.ndarray:
+    """(ny, nx, 2) the gradient of the median-filtered perceived map smoothed over 2 cells
+    (a gaussian), [dh/dx, dh/dy]; computed once per map."""
 
     def build(hm: HeightMap):
         from scipy.ndimage import gaussian_filter
@@ -80,9 +79,20 @@ def riser_normal(height_map: HeightMap, cells: np.ndarray) -> np.ndarray | None:
         # cells, whose raw gradient points along the grid's axes.
         h = gaussian_filter(median_filtered(hm), sigma=2.0, mode="nearest")
         gy, gx = np.gradient(h, hm.resolution)
-        return np.stack([gx, gy], -1)
+        g = np.stack([gx, gy], -1)
+        g.setflags(write=False)
+        return g
 
-    g = height_map.derived(("smoothed_gradient",), build)[cells]
+    return height_map.derived(("smoothed_gradient",), build)
+
+
+def riser_normal(height_map: HeightMap, cells: np.ndarray) -> np.ndarray | None:
+    """The unit xy normal (2,) of the risers at ``cells`` ((ny, nx) bool) of the perceived
+    map, pointing up them: the principal eigenvector of the structure tensor of its
+    smoothed gradient there, of the sign the map rises along; None where the gradient
+    vanishes."""
+
+    g = smoothed_gradient(height_map)[cells]
     if not len(g):
         return None
     tensor = g.T @ g
@@ -113,9 +123,9 @@ def crossing_heading(height_map: HeightMap, goal_xy: np.ndarray, p_xy: np.ndarra
                      yaw_now: float, config: CrossConfig | None) -> float | None:
     """The heading that crosses the riser ahead at ``config.angle`` to its normal [rad], or
     None to head for the goal: crossing is off, no step higher than ``config.step_height``
-    lies in the corridor along the way to the goal (corridor_cells), the step goes down
-    toward the goal, or the goal's own direction is already that far off the riser's
-    normal.
+    that rises toward the goal lies in the corridor along the way to the goal
+    (corridor_cells; steps down are met head on), or the goal's own direction is already
+    that far off the riser's normal.
 
     The side is the one ``yaw_now`` lies on when it is more than ``config.side_hold`` off
     the normal, else the goal's side of it (the positive side when the goal is straight
@@ -129,13 +139,17 @@ def crossing_heading(height_map: HeightMap, goal_xy: np.ndarray, p_xy: np.ndarra
     p = np.asarray(p_xy, float)[:2]
     d = np.asarray(goal_xy, float)[:2] - p
     goal = math.atan2(d[1], d[0])
-    n = riser_normal(height_map, steps & corridor_cells(height_map, p, goal, config))
+    cells = steps & corridor_cells(height_map, p, goal, config)
+    # Only the risers that rise toward the goal: on a short top (a mesa, the gaps'
+    # platforms) the step down ahead enters the corridor while the hind feet still climb
+    # the step up behind, and both together would give a normal of either sign.
+    rising = cells & (smoothed_gradient(height_map) @ np.array([math.cos(goal),
+                                                                 math.sin(goal)]) > 0)
+    n = riser_normal(height_map, rising)
     if n is None:
         return None
     normal = math.atan2(n[1], n[0])
     off_goal = angle_difference(goal, normal)
-    # A step down lies more than pi/2 off the normal (which points up it), beyond any
-    # angle (at most 1.4 rad), so it is met head on too.
     if abs(off_goal) >= config.angle:
         return None
     off_now = angle_difference(yaw_now, normal)
