@@ -23,6 +23,7 @@ from footdrake.gait.swing import (
     swing_leg_clearance,
     swing_position,
     swing_positions,
+    swing_reach_clear,
 )
 from footdrake.planning.candidates import CandidateConfig, make_candidates
 from footdrake.planning.policy import NominalPolicy
@@ -152,6 +153,54 @@ def test_swing_leg_clearance_over_a_box():
                             p_WB, rpy)
     assert 0.005 < c[0] < 0.05, f"flat ground: the shank clears it by about a centimetre: {c}"
     assert len(LEG_CHECK_FRACTIONS) == 13 and LEG_CHECK_FRACTIONS[[0, -1]].tolist() == [0, 1]
+
+
+def test_the_swing_reach_check_knows_where_a_foot_lifts_high():
+    # A front foot (RF) 4.5 cm behind its hip, on its line, the body level 10.5 cm up; a
+    # 6 cm box ahead, the foothold 3 cm onto it.  The foot rises about 9 cm 6-9 cm before
+    # or behind its hip but only about 5 cm under it (the knee's fold limit), and only
+    # 5 cm with the foot 3 cm out of the hip's line (the hip roll limit).
+    from footdrake.robot.model import p_BH
+
+    leg, p_WB, rpy = 1, np.array([[0.0, 0.0, 0.105]]), np.zeros((1, 3))
+    hip = p_BH[leg]
+    foot = np.array([hip[0] - 0.045, hip[1], 0.0])
+
+    def clear(edge_ahead_of_hip, out=0.0):
+        start = foot + [0.0, -out, 0.0]
+        hm = _box_ahead(hip[0] + edge_ahead_of_hip)
+        target = np.array([[hip[0] + edge_ahead_of_hip + 0.03, start[1], 0.06]])
+        return bool(swing_reach_clear(hm, leg, start, target, p_WB, rpy)[0])
+
+    assert clear(0.06), "a riser 6 cm ahead of the hip is crossed where the foot lifts high"
+    assert not clear(0.0), "a riser under the hip is crossed where the foot lifts least"
+    assert not clear(0.06, out=0.03), "a foot 3 cm out of the hip's line lifts too little"
+    flat = HeightMap.from_terrain(Terrain("flat", (0, 0), (1, 0), ()))
+    assert swing_reach_clear(flat, leg, foot, foot[None] + [0.12, 0.0, 0.0], p_WB, rpy)[0], \
+        "on flat ground every swing clears"
+
+
+def test_the_candidates_keep_only_swings_that_clear_where_any_does():
+    from footdrake.planning.transition import initial_state
+
+    crawl = CrawlConfig()
+    feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, crawl), np.zeros(4)]
+    state = initial_state(feet, 0.0, crawl, 1)  # RF swings
+    on = CandidateConfig(swing_reach=True)
+    for edge in (0.18, 0.20):  # a 6 cm riser 1.5 and 3.5 cm ahead of the RF foot
+        hm = _box_ahead(edge)
+        off_c = make_candidates(state, hm, crawl)
+        on_c = make_candidates(state, hm, crawl, on)
+        assert not (on_c.reachable & ~off_c.reachable).any(), "the check only removes"
+        k = on_c.reachable.nonzero()[0]
+        clear = swing_reach_clear(hm, 1, state.p_WF[1], on_c.p_WF[k], on_c.swing_p_WB[k],
+                                  on_c.swing_rpy_WB[k])
+        assert clear.all(), f"riser at {edge} m: a kept swing that cannot clear it"
+        assert (off_c.reachable & ~on_c.reachable).any(), \
+            f"riser at {edge} m: some swing over it cannot clear it"
+    wall = _box_ahead(0.20, height=0.12)  # no foot rises 12 cm: nothing to choose between
+    np.testing.assert_array_equal(make_candidates(state, wall, crawl, on).reachable,
+                                  make_candidates(state, wall, crawl).reachable)
 
 
 def test_a_high_step_settles_for_one_more_period_before_it_lifts():

@@ -6,14 +6,22 @@ descends straight onto the foothold.  Straight vertical lift and descent keep th
 and shank off step edges next to the start and target.  Where the leg itself goes along
 that path (its knee and shank, from the body pose held during the swing) is
 swing_leg_clearance's question.
+
+The leg cannot always follow it: where it cannot lift its foot high enough where the travel
+crosses a riser, the foot strikes it whatever the apex (swing_reach_clear, the candidates'
+``swing_reach`` check).  Table 1's hip roll limit lets a foot 3 cm out of its hip's line
+rise only about 5 cm with the body 10.5 cm up, and the knee's fold limit lets a foot under
+its hip rise only about 5 cm too, while on that line and 6-9 cm before or behind the hip it
+rises about 9 cm.  A foot stopped at a riser by the PD control's pull toward its foothold
+shoves the body back.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from footdrake.robot.kinematics import leg_points, rpy_to_matrix
-from footdrake.robot.model import LEG_RADIUS
+from footdrake.robot.kinematics import foot_reachable, leg_points, rpy_to_matrix
+from footdrake.robot.model import FOOT_RADIUS, LEG_RADIUS
 
 # Phase boundaries as fractions of the swing: rise, travel, descend, a third each.  With
 # the default timing (0.24 s swing, IK knots every 40 ms) every boundary is an IK knot, so
@@ -69,6 +77,47 @@ def swing_positions(p_start: np.ndarray, p_end: np.ndarray, apex_z, s) -> np.nda
 def swing_position(p_start: np.ndarray, p_end: np.ndarray, apex_z: float, s: float) -> np.ndarray:
     """Foot contact-point position (3,) at swing fraction ``s`` in [0, 1] (swing_positions)."""
     return swing_positions(p_start, p_end, apex_z, np.array([s]))[0]
+
+
+REACH_CLEARANCE = 0.01
+"""How far above the highest perceived terrain under its travel the foot must be able to
+rise for swing_reach_clear [m]: less than the apex's step_clearance, which the PD-tracked
+foot then nears as far as the leg goes."""
+
+REACH_OBSTACLE_TOLERANCE = 0.01
+"""Terrain under the travel at most this above the swing's lower end is no obstacle [m]."""
+
+
+REACH_CHECK_FRACTIONS = TRAVEL_START + (TRAVEL_END - TRAVEL_START) * np.arange(1, 6) / 6
+"""Swing fractions at which swing_reach_clear asks whether the foot can be high enough:
+five points inside the travel, about 2 cm apart on a 12 cm step."""
+
+
+def swing_reach_clear(height_map, leg: int, p_start: np.ndarray, p_end: np.ndarray,
+                      p_WB: np.ndarray, rpy_WB: np.ndarray) -> np.ndarray:
+    """Whether ``leg``'s foot can pass REACH_CLEARANCE above the perceived terrain wherever
+    its travel crosses terrain higher than REACH_OBSTACLE_TOLERANCE above the lower end of
+    the swing, (k,) bool, for swings from p_start (3,) to p_end (k, 3) with the body held at
+    p_WB, rpy_WB (k, 3) (from that pose, Table 1's limits with no margin).
+
+    The foot reaches highest 6-9 cm before or behind its hip and lowest under it (about 5
+    cm with the body 10.5 cm up, the knee's fold limit), and less the farther it stands out
+    of the hip's line (the hip roll limit): a riser that the travel crosses under the hip,
+    or with the foot out of line, is struck whatever the apex (REACH_CHECK_FRACTIONS of the
+    path, each point the highest cell within the foot's radius of it).
+    """
+    p_start = np.asarray(p_start, float)
+    p_end = np.asarray(p_end, float).reshape(-1, 3)
+    xy = swing_positions(p_start, p_end, np.zeros(len(p_end)),
+                         REACH_CHECK_FRACTIONS)[..., :2]  # (k, m, 2)
+    ground = height_map.support_height(xy, FOOT_RADIUS)  # (k, m)
+    crossed = ground > np.minimum(p_start[2], p_end[:, 2])[:, None] + REACH_OBSTACLE_TOLERANCE
+    if not crossed.any():
+        return np.ones(len(p_end), bool)
+    pts = np.concatenate([xy, (ground + REACH_CLEARANCE)[..., None]], -1)
+    ok = foot_reachable(pts, leg, np.asarray(p_WB, float)[:, None],
+                        np.asarray(rpy_WB, float)[:, None], 0.0, 0.0)
+    return (ok | ~crossed).all(-1)
 
 
 LEG_CHECK_FRACTIONS = np.linspace(0.0, 1.0, 13)

@@ -9,6 +9,7 @@ import numpy as np
 from footdrake.errors import check_ranges
 from footdrake.fastmath import reduce_last, select
 from footdrake.gait.crawl import CrawlConfig, body_height_and_tilt, nominal_foothold_xy
+from footdrake.gait.swing import swing_reach_clear
 from footdrake.planning.state import RobotState, StateBatch
 from footdrake.planning.transition import transition
 from footdrake.robot.kinematics import leg_ik, points_in_body, rpy_to_matrix
@@ -37,6 +38,10 @@ class CandidateConfig:
     """Distance between neighbouring candidates along the heading [m]."""
     spacing_y: float = 0.006
     """Distance between neighbouring candidates across the heading [m]."""
+    swing_reach: bool = False
+    """Count a candidate reachable only where its swing foot can pass over the terrain its
+    travel crosses, from the swing's body pose (gait/swing.swing_reach_clear), unless no
+    candidate can: then the others stay reachable as they are."""
 
     def __post_init__(self):
         check_ranges(self, {"grid_x": (1, 99), "grid_y": (1, 99),
@@ -168,6 +173,11 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     p_B[:, :2] = points_in_body(swing, p_sw, R_sw)
     p_B[:, 2:] = nxt.p_BF  # kept with the states: the value's features read them too
     tests = leg_ik(p_B, _IK_LEGS[leg], limits_margin)[1]
-    return Candidates(p_WF=p, reachable=reduce_last(np.logical_and, tests),
+    reachable = reduce_last(np.logical_and, tests)
+    if config.swing_reach:
+        clear = reachable & swing_reach_clear(height_map, leg, state.p_WF[leg], p, p_sw, rpy_sw)
+        if clear.any():
+            reachable = clear
+    return Candidates(p_WF=p, reachable=reachable,
                       nominal_index=config.nominal_index, next_states=nxt, swing_p_WB=p_sw,
                       swing_rpy_WB=rpy_sw, grid_x=config.grid_x, reach_tests=tests)
