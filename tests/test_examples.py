@@ -212,6 +212,20 @@ def test_climb_feasibility_example_finds_the_4cm_climb_and_not_the_8cm_one(tmp_p
     assert grid["4"] > 0 and grid["8"] == 0, p.stdout
 
 
+def test_fall_causes_example_counts_the_steps_and_the_falls(tmp_path):
+    # One walk of nominal over 2 cm stairs: no fall, and every swing can rise over what it
+    # crosses.
+    p = _run("fall_causes.py", "--kinds", "stairs", "--height", 0.02, "--runs", 1,
+             "--policies", "nominal", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    lines = p.stdout.splitlines()
+    walks, steps, falls = (int(lines[0].split()[i]) for i in (0, 2, 4))
+    assert walks == 1 and steps >= 20 and falls == 0, p.stdout
+    assert lines[1].startswith(f"all steps: {steps}; crossing an obstacle"), p.stdout
+    assert "the foot unable to rise over it 0 (0 %)" in lines[1], p.stdout
+    assert lines[2].startswith("the step in flight at a fall: 0;"), p.stdout
+
+
 def test_python_budget_example_prints_the_three_rates(tmp_path):
     # Short walks: the bare plant and the walk with and without the monitor's samples, each
     # row a real-time factor, its ratio to the bare plant, and the wall time per sim second.
@@ -255,6 +269,8 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
     bad["trace_failures.py"] += [("--height", 0.5), ("--kind", "lava"), ("--falls", 0)]
     bad["climb_feasibility.py"] += [("--heights", 0), ("--lift", "jump"), ("--yaw", 80)]
+    bad["fall_causes.py"] += [("--height", 0.5), ("--kinds", "lava"), ("--policies", "nope"),
+                              ("--runs", 0)]
     bad["peak_torques.py"] += [("--out", tmp_path / "t", "--terrains", "nope"),
                                ("--out", tmp_path / "t", "--ladder-heights", 0.5),
                                ("--out", tmp_path / "t", "--policies", "nope")]

@@ -112,12 +112,14 @@ def swing_reach_clear(height_map, leg: int, p_start: np.ndarray, p_end: np.ndarr
                          REACH_CHECK_FRACTIONS)[..., :2]  # (k, m, 2)
     ground = height_map.support_height(xy, FOOT_RADIUS)  # (k, m)
     crossed = ground > np.minimum(p_start[2], p_end[:, 2])[:, None] + REACH_OBSTACLE_TOLERANCE
-    if not crossed.any():
-        return np.ones(len(p_end), bool)
-    pts = np.concatenate([xy, (ground + REACH_CLEARANCE)[..., None]], -1)
-    ok = foot_reachable(pts, leg, np.asarray(p_WB, float)[:, None],
-                        np.asarray(rpy_WB, float)[:, None], 0.0, 0.0)
-    return (ok | ~crossed).all(-1)
+    clear = np.ones(len(p_end), bool)
+    k = crossed.any(-1).nonzero()[0]  # often none: flat ground, one level
+    if k.size:
+        pts = np.concatenate([xy[k], (ground[k] + REACH_CLEARANCE)[..., None]], -1)
+        ok = foot_reachable(pts, leg, np.asarray(p_WB, float)[k, None],
+                            np.asarray(rpy_WB, float)[k, None], 0.0, 0.0)
+        clear[k] = (ok | ~crossed[k]).all(-1)
+    return clear
 
 
 LEG_CHECK_FRACTIONS = np.linspace(0.0, 1.0, 13)
