@@ -226,6 +226,16 @@ def test_fall_causes_example_counts_the_steps_and_the_falls(tmp_path):
     assert lines[2].startswith("the step in flight at a fall: 0;"), p.stdout
 
 
+def test_lift_reach_example_lifts_highest_before_and_behind_the_hip(tmp_path):
+    p = _run("lift_reach.py", "--legs", "RF", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = {line.split(" cm ")[0].strip(): [float(x) for x in line.split(" cm ")[1].split()]
+            for line in p.stdout.splitlines() if line.strip().startswith("dy")}
+    on_line = rows["dy +0"]
+    assert min(on_line) == on_line[3] < 6.0 and max(on_line) > 8.5, on_line  # dx 0: the least
+    assert max(rows["dy +3"]) <= 5.5, "3 cm out of the hip's line the foot lifts little"
+
+
 def test_python_budget_example_prints_the_three_rates(tmp_path):
     # Short walks: the bare plant and the walk with and without the monitor's samples, each
     # row a real-time factor, its ratio to the bare plant, and the wall time per sim second.
@@ -269,6 +279,7 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     bad["stuck_falls.py"] += [("--runs", 0), ("--jobs", "two")]
     bad["trace_failures.py"] += [("--height", 0.5), ("--kind", "lava"), ("--falls", 0)]
     bad["climb_feasibility.py"] += [("--heights", 0), ("--lift", "jump"), ("--yaw", 80)]
+    bad["lift_reach.py"] += [("--legs", "XX"), ("--body-height", 0)]
     bad["fall_causes.py"] += [("--height", 0.5), ("--kinds", "lava"), ("--policies", "nope"),
                               ("--runs", 0)]
     bad["peak_torques.py"] += [("--out", tmp_path / "t", "--terrains", "nope"),
