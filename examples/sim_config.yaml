@@ -25,6 +25,7 @@ candidates:                 # the candidate grid around the nominal foothold
   grid_y: 9                 # across it
   spacing_x: 0.006
   spacing_y: 0.006
+  swing_reach: false         # true: only swings the foot can lift over what they cross
 perception:                 # the perceived height map
   resolution: 0.01
   noise_std: 0.002          # Gaussian noise per cell, drawn from the run's seed

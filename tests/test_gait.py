@@ -203,33 +203,6 @@ def test_the_candidates_keep_only_swings_that_clear_where_any_does():
                                   make_candidates(state, wall, crawl).reachable)
 
 
-def test_a_raised_swing_pose_lets_a_hind_foot_pass_over_a_riser():
-    # RH swings from the standing pose, a 6 cm riser 4.5 cm ahead of its foot: from the
-    # swing's pose most footholds on top cannot be passed over; raised by up to 2 cm,
-    # with every stance foot still within reach, more can.
-    from footdrake.planning.candidates import raised_swing_pose
-    from footdrake.planning.transition import initial_state
-    from footdrake.robot.kinematics import rpy_to_matrix
-
-    crawl = CrawlConfig()
-    feet = np.c_[standing_feet_xy(np.zeros(2), 0.0, crawl), np.zeros(4)]
-    state = initial_state(feet, 0.0, crawl, 3)
-    hm = _box_ahead(-0.06)
-    flat = make_candidates(state, hm, crawl, CandidateConfig(swing_reach=True))
-    up = make_candidates(state, hm, crawl, CandidateConfig(swing_reach=True, swing_raise=0.02))
-    raised = up.swing_p_WB[:, 2] - flat.swing_p_WB[:, 2]
-    on_top = up.p_WF[:, 2] > 0.055
-    assert (raised > 0).any(), "no swing pose was raised"
-    assert ((raised > 0) <= up.reachable).all() and (raised <= 0.02 + 1e-12).all(), raised
-    assert (up.reachable & on_top).sum() > (flat.reachable & on_top).sum(), \
-        "raising should open footholds on top"
-    k = (raised > 0).nonzero()[0]
-    pose, ok = raised_swing_pose(state, hm, up.p_WF[k], flat.swing_p_WB[k], up.swing_rpy_WB[k],
-                                 rpy_to_matrix(up.swing_rpy_WB[k]), 0.0, 0.05)
-    assert not ok.all(), "some of them needed the raise"
-    np.testing.assert_allclose(up.swing_p_WB[k, :2], flat.swing_p_WB[k, :2], atol=0)
-
-
 def test_a_high_step_settles_for_one_more_period_before_it_lifts():
     from footdrake.gait.crawl import shift_time, step_duration_for
     from footdrake.gait.plan import StepPlan, contact_allowed, swing_fraction

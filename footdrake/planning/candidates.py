@@ -42,16 +42,10 @@ class CandidateConfig:
     """Count a candidate reachable only where its swing foot can pass over the terrain its
     travel crosses, from the swing's body pose (gait/swing.swing_reach_clear), unless no
     candidate can: then the others stay reachable as they are."""
-    swing_raise: float = 0.0
-    """With ``swing_reach``: where the foot cannot pass over from the swing's body pose, or
-    cannot reach its foothold from it, raise that pose by 1 cm, 2 cm, ... up to this [m],
-    as long as the leg then reaches its lift-off point and its foothold and the three
-    stance feet stay reachable; the swing then holds the raised pose (0: never raise)."""
 
     def __post_init__(self):
         check_ranges(self, {"grid_x": (1, 99), "grid_y": (1, 99),
-                            "spacing_x": (0, 0.1, "open"), "spacing_y": (0, 0.1, "open"),
-                            "swing_raise": (0, 0.05)})
+                            "spacing_x": (0, 0.1, "open"), "spacing_y": (0, 0.1, "open")})
 
     @property
     def count(self) -> int:
@@ -143,31 +137,6 @@ def _swing_body_pose(state: RobotState, feet: np.ndarray, crawl: CrawlConfig,
     return p, select(down, rpy, state.rpy_WB), down
 
 
-RAISE_STEP = 0.01
-"""How much more the swing's body pose rises at each try of CandidateConfig.swing_raise [m]."""
-
-
-def raised_swing_pose(state: RobotState, height_map: HeightMap, p_WF_new: np.ndarray,
-                      p_WB: np.ndarray, rpy_WB: np.ndarray, R_WB: np.ndarray, dz: float,
-                      limits_margin: float) -> tuple[np.ndarray, np.ndarray]:
-    """The swing body poses p_WB (k, 3) raised by ``dz``, and (k,) whether each serves the
-    swing of the state's leg to p_WF_new (k, 3): from it the leg reaches its lift-off point
-    and its foothold, the three stance feet stay reachable (``limits_margin`` to Table 1's
-    limits), and the foot can pass over what its travel crosses (swing_reach_clear)."""
-    leg = state.swing_leg
-    up = np.array(p_WB, float)
-    up[:, 2] += dz
-    pts = np.empty((len(up), 5, 3))
-    pts[:, 0] = state.p_WF[leg]
-    pts[:, 1] = p_WF_new
-    pts[:, 2:] = np.delete(state.p_WF, leg, axis=0)
-    legs = np.array([leg, leg, *[j for j in range(4) if j != leg]])
-    ok = reduce_last(np.logical_and,
-                     leg_ik(points_in_body(pts, up, R_WB), legs, limits_margin)[1])
-    ok &= swing_reach_clear(height_map, leg, state.p_WF[leg], p_WF_new, up, rpy_WB)
-    return up, ok
-
-
 LIMITS_MARGIN = 0.05
 """How far inside Table 1's joint limits a candidate's IK must stay to be reachable [rad]."""
 
@@ -207,17 +176,6 @@ def make_candidates(state: RobotState, height_map: HeightMap, crawl: CrawlConfig
     reachable = reduce_last(np.logical_and, tests)
     if config.swing_reach:
         clear = swing_reach_clear(height_map, leg, state.p_WF[leg], p, p_sw, rpy_sw)
-        # Raised, a swing pose may also bring a foothold on a step into reach; the feet
-        # after the step (tests[:, 2:]) do not depend on it.
-        after = reduce_last(np.logical_and, tests[:, 2:])
-        for dz in RAISE_STEP * np.arange(1, round(config.swing_raise / RAISE_STEP) + 1):
-            k = (after & ~(reachable & clear)).nonzero()[0]
-            if not k.size:
-                break
-            up, ok = raised_swing_pose(state, height_map, p[k], p_sw[k], rpy_sw[k], R_sw[k],
-                                       dz, limits_margin)
-            p_sw[k[ok]] = up[ok]
-            clear[k[ok]] = reachable[k[ok]] = True
         kept = reachable & clear
         if kept.any():
             reachable = kept
