@@ -7,7 +7,8 @@ contact point (world z, in cm) the closed-form leg reaches (Table 1's limits wit
 margin: robot.kinematics.foot_reachable) with the foot ``dx`` before (+) or behind (-) its
 hip and ``dy`` out of (+) or in from (-) the hip's line.  A swing must pass over what its
 travel crosses from such positions (gait/swing.swing_reach_clear): the foot lifts highest
-6-9 cm before or behind the hip, least under it (the knee's fold limit), and less the
+6-9 cm before or behind the hip, least under it (the closed-form leg keeps a foot at
+least 4 cm from its hip: robot.kinematics.reach_ok), and less the
 farther it stands out of the hip's line (the hip roll limit).
 """
 

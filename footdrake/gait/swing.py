@@ -10,10 +10,10 @@ swing_leg_clearance's question.
 The leg cannot always follow it: where it cannot lift its foot high enough where the travel
 crosses a riser, the foot strikes it whatever the apex (swing_reach_clear, the candidates'
 ``swing_reach`` check).  Table 1's hip roll limit lets a foot 3 cm out of its hip's line
-rise only about 5 cm with the body 10.5 cm up, and the knee's fold limit lets a foot under
-its hip rise only about 5 cm too, while on that line and 6-9 cm before or behind the hip it
-rises about 9 cm.  A foot stopped at a riser by the PD control's pull toward its foothold
-shoves the body back.
+rise only about 5 cm with the body 10.5 cm up, and a foot under its hip plans no higher
+than about 5 cm either (robot.kinematics.reach_ok keeps a foot 4 cm from its hip), while on
+that line and 6-9 cm before or behind the hip it rises about 9 cm.  A foot stopped at a
+riser by the PD control's pull toward its foothold shoves the body back.
 """
 
 from __future__ import annotations
@@ -101,10 +101,11 @@ def swing_reach_clear(height_map, leg: int, p_start: np.ndarray, p_end: np.ndarr
     p_WB, rpy_WB (k, 3) (from that pose, Table 1's limits with no margin).
 
     The foot reaches highest 6-9 cm before or behind its hip and lowest under it (about 5
-    cm with the body 10.5 cm up, the knee's fold limit), and less the farther it stands out
-    of the hip's line (the hip roll limit): a riser that the travel crosses under the hip,
-    or with the foot out of line, is struck whatever the apex (REACH_CHECK_FRACTIONS of the
-    path, each point the highest cell within the foot's radius of it).
+    cm with the body 10.5 cm up: reach_ok keeps a foot 4 cm from its hip), and less the
+    farther it stands out of the hip's line (the hip roll limit): a riser that the travel
+    crosses under the hip, or with the foot out of line, is struck whatever the apex
+    (REACH_CHECK_FRACTIONS of the path, each point the highest cell within the foot's
+    radius of it).
     """
     p_start = np.asarray(p_start, float)
     p_end = np.asarray(p_end, float).reshape(-1, 3)
