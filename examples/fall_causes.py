@@ -16,9 +16,9 @@ step it asks two questions of the chosen swing, from that pose on the perceived 
   (gait/swing.swing_reach_clear, the candidates' ``swing_reach`` check)?
 
 It prints, for all steps and for the step in flight at each fall (the last one that
-started before the body tilted past the fall threshold: a fall that a swing sets off may
-tilt only in the next step), how many crossed an obstacle and how many of those failed
-each test (docs/robot-and-diagram.md).  Falls
+started before the monitor counted it: a fall that a swing sets off may be counted only
+in the next step), how many crossed an obstacle and how many of those failed each test
+(docs/robot-and-diagram.md).  Falls
 after swings the leg cannot lift over what they cross, far more often than such swings
 occur, point at the swing's reach, not at the foothold's place.
 """
