@@ -18,9 +18,9 @@ step it asks two questions of the chosen swing, from that pose on the perceived 
 It prints, for all steps and for the step in flight at each fall (the last one that
 started before the monitor counted it: a fall that a swing sets off may be counted only
 in the next step), how many crossed an obstacle and how many of those failed each test
-(docs/robot-and-diagram.md).  Falls
-after swings the leg cannot lift over what they cross, far more often than such swings
-occur, point at the swing's reach, not at the foothold's place.
+(docs/robot-and-diagram.md).  Falls after swings the leg cannot lift over what they
+cross, far more often than such swings occur, point at the swing's reach, not at the
+foothold's place.
 """
 
 import numpy as np
@@ -31,13 +31,10 @@ from pydrake.systems.framework import EventStatus
 from footdrake.cli import ArgumentParser, nonneg_int, positive_float, positive_int, run_script
 from footdrake.gait.swing import swing_apex, swing_reach_clear
 from footdrake.io import config_option
-from footdrake.planning.reward import swing_apex_reachable
+from footdrake.planning.reward import RewardWeights, swing_apex_reachable
 from footdrake.sim.config import SimConfig
 from footdrake.sim.walk import WalkConfig, simulate_walk
 from footdrake.terrain.families import FAMILY_KINDS, LADDER_SEED_BASE, generate_family_terrain
-
-OBSTACLE = 0.01
-"""Terrain under a swing more than this above its lower end is an obstacle [m]."""
 
 
 def walk_steps(kind: str, height: float, terrain_seed: int, policy: str, seed: int,
@@ -72,14 +69,15 @@ def walk_steps(kind: str, height: float, terrain_seed: int, policy: str, seed: i
 
     out = simulate_walk(WalkConfig(terrain=path, policy=policy, seed=seed, keep_decisions=True,
                                    sim=sim), on_start=attach)
-    hm, clearance = out.height_map, sim.crawl.step_clearance
+    # The obstacle and apex exactly as the reward's swing-collision term finds them.
+    hm, clearance, w = out.height_map, sim.crawl.step_clearance, RewardWeights()
     t = np.array([s[0] for s in samples])
     steps, starts = [], []
     for d in out.decisions:
         _, p_WB, rpy, _, feet = samples[min(int(np.searchsorted(t, d.t_start)), len(t) - 1)]
         a, q = feet[d.leg], d.p_WF[d.chosen]
-        apex = float(swing_apex(hm, a, q, clearance))
-        crossed = apex - clearance > min(a[2], q[2]) + OBSTACLE
+        apex = float(swing_apex(hm, a, q, clearance, w.swing_half_width))
+        crossed = apex - clearance > min(a[2], q[2]) + w.swing_obstacle_tolerance
         steps.append((crossed,
                       crossed and not swing_apex_reachable(d.leg, a, q, apex, p_WB, rpy),
                       not swing_reach_clear(hm, d.leg, a, q[None], p_WB[None], rpy[None])[0]))

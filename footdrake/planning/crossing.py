@@ -143,8 +143,9 @@ def crossing_heading(height_map: HeightMap, goal_xy: np.ndarray, p_xy: np.ndarra
     # Only the risers that rise toward the goal: on a short top (a mesa, the gaps'
     # platforms) the step down ahead enters the corridor while the hind feet still climb
     # the step up behind, and both together would give a normal of either sign.
-    rising = cells & (smoothed_gradient(height_map) @ np.array([math.cos(goal),
-                                                                 math.sin(goal)]) > 0)
+    rising = cells.copy()
+    rising[cells] = smoothed_gradient(height_map)[cells] @ np.array([math.cos(goal),
+                                                                      math.sin(goal)]) > 0
     n = riser_normal(height_map, rising)
     if n is None:
         return None
