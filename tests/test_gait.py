@@ -158,7 +158,8 @@ def test_swing_leg_clearance_over_a_box():
 def test_the_swing_reach_check_knows_where_a_foot_lifts_high():
     # A front foot (RF) 4.5 cm behind its hip, on its line, the body level 10.5 cm up; a
     # 6 cm box ahead, the foothold 3 cm onto it.  The foot rises about 9 cm 6-9 cm before
-    # or behind its hip but only about 5 cm under it (the knee's fold limit), and only
+    # or behind its hip but only about 5 cm under it (the closed-form leg keeps a foot 4 cm
+    # from its hip), and only
     # 5 cm with the foot 3 cm out of the hip's line (the hip roll limit).
     from footdrake.robot.model import p_BH
 
