@@ -159,8 +159,8 @@ def test_the_swing_reach_check_knows_where_a_foot_lifts_high():
     # A front foot (RF) 4.5 cm behind its hip, on its line, the body level 10.5 cm up; a
     # 6 cm box ahead, the foothold 3 cm onto it.  The foot rises about 9 cm 6-9 cm before
     # or behind its hip but only about 5 cm under it (the closed-form leg keeps a foot 4 cm
-    # from its hip), and only
-    # 5 cm with the foot 3 cm out of the hip's line (the hip roll limit).
+    # from its hip), and only 5 cm with the foot 3 cm out of the hip's line (the hip roll
+    # limit).
     from footdrake.robot.model import p_BH
 
     leg, p_WB, rpy = 1, np.array([[0.0, 0.0, 0.105]]), np.zeros((1, 3))
