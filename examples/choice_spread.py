@@ -31,9 +31,9 @@ def walk_choices(kind: str, height: float, terrain_seed: int, policy: str, seed:
                  sim: SimConfig) -> np.ndarray:
     """(decisions, 2) the chosen candidates' grid offsets from the nominal (along, across)
     of one walk, in cells."""
-    path = cell_terrain_file(kind, height, terrain_seed)
-    out = simulate_walk(WalkConfig(terrain=path, policy=policy, seed=seed, keep_decisions=True,
-                                   sim=sim))
+    with cell_terrain_file(kind, height, terrain_seed) as path:
+        out = simulate_walk(WalkConfig(terrain=path, policy=policy, seed=seed,
+                                       keep_decisions=True, sim=sim))
     gx, gy = sim.candidates.grid_x, sim.candidates.grid_y
     chosen = np.array([d.chosen for d in out.decisions], int)
     return np.stack([chosen % gx - gx // 2, chosen // gx - gy // 2], -1).reshape(-1, 2)

@@ -42,7 +42,6 @@ def walk_steps(kind: str, height: float, terrain_seed: int, policy: str, seed: i
     """(steps (k, 3) bool: the swing crossed an obstacle, its apex was out of reach, the
     foot cannot rise over what it crosses; in_flight (falls,) the index of the step each
     fall happened in, -1 before the first) of one walk."""
-    path = cell_terrain_file(kind, height, terrain_seed)
     samples = []
 
     def attach(walk, simulator):
@@ -60,8 +59,9 @@ def walk_steps(kind: str, height: float, terrain_seed: int, policy: str, seed: i
 
         simulator.set_monitor(monitor)
 
-    out = simulate_walk(WalkConfig(terrain=path, policy=policy, seed=seed, keep_decisions=True,
-                                   sim=sim), on_start=attach)
+    with cell_terrain_file(kind, height, terrain_seed) as path:
+        out = simulate_walk(WalkConfig(terrain=path, policy=policy, seed=seed,
+                                       keep_decisions=True, sim=sim), on_start=attach)
     # The obstacle and apex exactly as the reward's swing-collision term finds them.
     hm, clearance, w = out.height_map, sim.crawl.step_clearance, RewardWeights()
     t = np.array([s[0] for s in samples])

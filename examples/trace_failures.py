@@ -25,6 +25,8 @@ before it:
 
 from __future__ import annotations
 
+from contextlib import ExitStack
+
 import numpy as np
 from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import EventStatus
@@ -176,18 +178,20 @@ def main():
     from footdrake.sim.config import SimConfig
 
     sim = config_option(SimConfig, args.config)
-    terrain_arg = args.terrain
-    if terrain_arg is None:
-        from footdrake.experiment.ladder import cell_terrain_file
+    with ExitStack() as stack:
+        terrain_arg = args.terrain
+        if terrain_arg is None:
+            from footdrake.experiment.ladder import cell_terrain_file
 
-        terrain_arg = cell_terrain_file(args.kind, args.height, args.terrain_seed)
-    config = WalkConfig(terrain=terrain_arg, policy=args.policy, seed=args.seed,
-                        max_sim_time=args.max_sim_time, keep_decisions=True, sim=sim)
-    trace = Trace()
-    outcome = simulate_walk(config, on_start=trace.attach)
-    from footdrake.terrain.builtin import resolve_terrain
+            terrain_arg = stack.enter_context(
+                cell_terrain_file(args.kind, args.height, args.terrain_seed))
+        config = WalkConfig(terrain=terrain_arg, policy=args.policy, seed=args.seed,
+                            max_sim_time=args.max_sim_time, keep_decisions=True, sim=sim)
+        trace = Trace()
+        outcome = simulate_walk(config, on_start=trace.attach)
+        from footdrake.terrain.builtin import resolve_terrain
 
-    terrain = resolve_terrain(terrain_arg)
+        terrain = resolve_terrain(terrain_arg)
     height_map = config.sim.perception.perceive(terrain, config.seed)
     r = outcome.record
     print(f"{r['terrain']} / {r['policy']} / seed {r['seed']}: reached goal {r['reached_goal']}, "

@@ -244,6 +244,23 @@ def test_choice_spread_example_finds_nominal_at_the_grid_centre(tmp_path):
     assert len(across.split(": ")[1].split()) == 9, across
 
 
+def test_walk_round_example_sees_a_walk_beside_a_narrow_mesa_and_not_the_ladders(tmp_path):
+    # Nominal on the 6 cm mesa of terrain seed 1006 with the walk's seed 6, the ladder's
+    # run 6: heading round the step, it passes the end of the 1 m wide mesa (its body more
+    # than 1 m off the centre line); the ladder's 3 m wide one leaves no way round.
+    for half_width, beside in ((0.5, True), (1.5, False)):
+        p = _run("walk_round.py", "--kinds", "mesa", "--runs", 1, "--seed", 6,
+                 "--policies", "nominal", "--half-width", half_width, cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-2000:]
+        walk, summary = p.stdout.splitlines()
+        y = float(walk.split("body up to ")[1].split(" m")[0])
+        assert (y > half_width) == beside and ("beside the obstacles" in walk) == beside, walk
+        assert summary.startswith("nominal: ") and "successes of 1 walks" in summary, summary
+        if beside:
+            assert "success True" in walk and summary.endswith(
+                "1 of them beside the obstacles (|y| > 0.5 m)"), p.stdout
+
+
 def test_lift_reach_example_lifts_highest_before_and_behind_the_hip(tmp_path):
     p = _run("lift_reach.py", "--legs", "RF", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
@@ -303,6 +320,8 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
                               ("--runs", 0)]
     bad["choice_spread.py"] += [("--height", 0.5), ("--kinds", "lava"), ("--policies", "nope"),
                                 ("--runs", 0), ("--config", tmp_path / "missing.yaml")]
+    bad["walk_round.py"] += [("--half-width", 0.3), ("--half-width", 0), ("--kinds", "lava"),
+                             ("--runs", 0)]
     bad["peak_torques.py"] += [("--out", tmp_path / "t", "--terrains", "nope"),
                                ("--out", tmp_path / "t", "--ladder-heights", 0.5),
                                ("--out", tmp_path / "t", "--policies", "nope")]

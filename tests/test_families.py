@@ -21,9 +21,11 @@ from footdrake.terrain.builtin import (
     training_terrain_names,
 )
 from footdrake.terrain.families import (
+    FAMILY_HALF_WIDTH,
     FAMILY_KINDS,
     LADDER_SEED_BASE,
     MAX_FAMILY_HEIGHT,
+    TRAINING_HALF_WIDTH,
     X_FIRST,
     generate_family_terrain,
 )
@@ -73,6 +75,38 @@ def test_the_kinds_are_what_they_say():
     assert all(0.4 * 0.06 - 1e-3 <= b.top <= 0.06 + 1e-9 for b in rocks.boxes)
     field = generate_family_terrain("stepfield", 0.06, 1000)
     assert "heightmap" in terrain_to_dict(field), "a step field is written as a grid"
+
+
+@pytest.mark.parametrize("kind", FAMILY_KINDS)
+def test_the_ladders_terrains_span_too_wide_to_walk_round(kind):
+    """Robots walked round 1 m wide mesas, 0.65-1.2 m off the centre line, instead of
+    climbing them (docs/findings.md); the ladder's terrains span FAMILY_HALF_WIDTH."""
+    t = generate_family_terrain(kind, 0.06, LADDER_SEED_BASE + 2)
+    x, y = np.meshgrid(np.linspace(X_FIRST + 0.01, 1.34, 60), np.linspace(-1.35, 1.35, 55))
+    h = t.height_at(np.stack([x, y], -1))
+    for side, rows in (("left", y[:, 0] > 1.0), ("right", y[:, 0] < -1.0)):
+        assert (h[rows] > 0.02).any(axis=0).mean() > 0.3 and h[rows].max() > 0.03, \
+            f"{t.name}: no obstacle 1.0-1.35 m to the {side} of the centre line"
+    assert FAMILY_HALF_WIDTH >= 1.5 * TRAINING_HALF_WIDTH * 2
+
+
+@pytest.mark.parametrize("kind", FAMILY_KINDS)
+def test_the_inner_layout_is_the_same_at_every_width(kind):
+    narrow = generate_family_terrain(kind, 0.06, LADDER_SEED_BASE + 4,
+                                     half_width=TRAINING_HALF_WIDTH)
+    wide = generate_family_terrain(kind, 0.06, LADDER_SEED_BASE + 4)
+    # Off the cells' edges (a sample on one reads either side, within rounding).
+    x, y = np.meshgrid(np.linspace(-0.3, 1.6, 191) + 1.3e-3, np.linspace(-0.4, 0.4, 81) + 1.7e-3)
+    xy = np.stack([x, y], -1)
+    np.testing.assert_array_equal(
+        wide.height_at(xy), narrow.height_at(xy),
+        err_msg=f"{kind}: the wider terrain changed the layout within 0.4 m of the centre")
+
+
+def test_the_training_families_keep_their_1m_width():
+    """The bundled demonstrations and model were made on them."""
+    t = get_builtin("train_mesa_7cm_1")
+    assert t.boxes[0].size[1] == pytest.approx(2 * TRAINING_HALF_WIDTH)
 
 
 @pytest.mark.parametrize("bad", [0.0, -0.02, MAX_FAMILY_HEIGHT + 0.001, float("nan"), "x"])

@@ -23,6 +23,7 @@ import io
 import math
 import os
 from collections.abc import Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +36,7 @@ from footdrake.lock import output_lock
 from footdrake.planning.registry import check_policy, policy_label
 from footdrake.sim.record import RECORD_KEYS
 from footdrake.terrain.families import (
+    FAMILY_HALF_WIDTH,
     FAMILY_KINDS,
     LADDER_SEED_BASE,
     check_family_height,
@@ -68,18 +70,22 @@ def cell_jobs(args):
                  for policy in args.policies for kind in args.kinds for k in range(args.runs)]
 
 
-def cell_terrain_file(kind: str, height: float, terrain_seed: int, folder=None) -> str:
-    """The terrain of a ladder cell (generate_family_terrain) written to ``folder`` (a new
-    temporary folder if None) as ``<name>.json``; returns the file's path, for scripts that
-    walk one cell (walks take terrain files)."""
+@contextmanager
+def cell_terrain_file(kind: str, height: float, terrain_seed: int,
+                      half_width: float = FAMILY_HALF_WIDTH):
+    """Context manager: the terrain of a ladder cell (generate_family_terrain, its
+    obstacles ``half_width`` to either side) written as ``<name>.json`` to a temporary
+    folder, which is removed on exit; yields the file's path, for scripts that walk one
+    cell (walks take terrain files)."""
     import tempfile
 
     from footdrake.terrain.io import save_terrain
 
-    terrain = generate_family_terrain(kind, height, terrain_seed)
-    path = str(Path(folder or tempfile.mkdtemp()) / f"{terrain.name}.json")
-    save_terrain(terrain, path)
-    return path
+    terrain = generate_family_terrain(kind, height, terrain_seed, half_width=half_width)
+    with tempfile.TemporaryDirectory() as folder:
+        path = str(Path(folder) / f"{terrain.name}.json")
+        save_terrain(terrain, path)
+        yield path
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ import numpy as np
 from footdrake.errors import InputError
 from footdrake.terrain.families import (
     FAMILY_KINDS,
+    TRAINING_HALF_WIDTH,
     check_family_height,
     generate_family_terrain,
     height_label,
@@ -421,7 +422,8 @@ def get_builtin(name: str) -> Terrain:
         return _FIXED[name]()
     if name in _TRAINING_FAMILIES:
         kind, height, seed = _TRAINING_FAMILIES[name]
-        return generate_family_terrain(kind, height, seed, name=name)
+        return generate_family_terrain(kind, height, seed, name=name,
+                                       half_width=TRAINING_HALF_WIDTH)
     if name in training_terrain_names():
         m = _TRAIN_RE.match(name)
         return generate_training_terrain(int(m.group(2)), m.group(1))
