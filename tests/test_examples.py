@@ -257,8 +257,9 @@ def test_walk_round_example_sees_a_walk_beside_a_narrow_mesa_and_not_the_ladders
         assert (y > half_width) == beside and ("beside the obstacles" in walk) == beside, walk
         assert summary.startswith("nominal: ") and "successes of 1 walks" in summary, summary
         if beside:
-            assert "success True" in walk and summary.endswith(
-                "1 of them beside the obstacles (|y| > 0.5 m)"), p.stdout
+            assert "success True" in walk and "which reach 0.50 m" in walk and \
+                summary == "nominal: 1 successes of 1 walks, 1 of them beside the obstacles", \
+                p.stdout
 
 
 def test_lift_reach_example_lifts_highest_before_and_behind_the_hip(tmp_path):
@@ -321,7 +322,8 @@ def test_every_example_script_refuses_bad_input_in_one_line(tmp_path):
     bad["choice_spread.py"] += [("--height", 0.5), ("--kinds", "lava"), ("--policies", "nope"),
                                 ("--runs", 0), ("--config", tmp_path / "missing.yaml")]
     bad["walk_round.py"] += [("--half-width", 0.3), ("--half-width", 0), ("--kinds", "lava"),
-                             ("--runs", 0)]
+                             ("--runs", 0), ("--terrains", "nope"),
+                             ("--terrains", tmp_path / "missing.json")]
     bad["peak_torques.py"] += [("--out", tmp_path / "t", "--terrains", "nope"),
                                ("--out", tmp_path / "t", "--ladder-heights", 0.5),
                                ("--out", tmp_path / "t", "--policies", "nope")]

@@ -73,6 +73,15 @@ def test_parse_and_heights_have_known_answers():
     assert t.length == pytest.approx(2.1)
 
 
+def test_progress_and_offside_are_along_and_left_of_the_start_goal_line():
+    t = dataclasses.replace(terrain_from_dict(_doc(), "mem.json"), start=(1.0, 1.0),
+                            goal=(1.0, 3.0))  # walking +y: left is -x
+    pts = np.array([[1.0, 2.0], [0.5, 1.0], [1.5, 4.0]])
+    np.testing.assert_allclose(t.progress(pts), [1.0, 0.0, 3.0], atol=1e-12)
+    np.testing.assert_allclose(t.offside(pts), [0.0, 0.5, -0.5], atol=1e-12,
+                               err_msg="offside: signed distance to the left of start -> goal")
+
+
 def test_boxes_may_be_empty_and_description_is_optional():
     d = _doc(boxes=[])
     del d["description"]

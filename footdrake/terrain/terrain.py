@@ -68,6 +68,12 @@ class Terrain:
         """Signed distance of points past the start, along start -> goal."""
         return (np.asarray(xy, float)[..., :2] - np.asarray(self.start, float)) @ self.direction
 
+    def offside(self, xy: np.ndarray) -> np.ndarray:
+        """Signed distance of points to the left of the line through start and goal."""
+        d = self.direction
+        r = np.asarray(xy, float)[..., :2] - np.asarray(self.start, float)
+        return d[0] * r[..., 1] - d[1] * r[..., 0]
+
     def crossed_goal_line(self, xy: np.ndarray) -> bool:
         """Whether a point has crossed the line through ``goal`` perpendicular to start->goal."""
         return bool(self.progress(xy) >= self.length)
