@@ -62,14 +62,13 @@ def main():
     if args.half_width < TRAINING_HALF_WIDTH:
         p.error(f"argument --half-width: {args.half_width:g} m is below "
                 f"{TRAINING_HALF_WIDTH:g} m, the inner layout's half width")
-    sim, jobs = cell_jobs(args)
+    sim, jobs = cell_jobs(args)  # checks --config, --height and --policies in either mode
     if args.terrains is None:
-        width = {kind: args.half_width for kind in args.kinds}
         labels = [f"{kind} {height * 100:g} cm, terrain seed {terrain_seed}"
                   for kind, height, terrain_seed, _, _ in jobs]
         results = Parallel(n_jobs=args.jobs)(
             delayed(walk_cell_offside)(*job, sim, args.half_width) for job in jobs)
-        widths = [width[job[0]] for job in jobs]
+        widths = [args.half_width] * len(jobs)
     else:
         width = {t: obstacles_half_width(resolve_terrain(t, "--terrains"))
                  for t in args.terrains}

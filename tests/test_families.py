@@ -87,7 +87,7 @@ def test_the_ladders_terrains_span_too_wide_to_walk_round(kind):
     for side, rows in (("left", y[:, 0] > 1.0), ("right", y[:, 0] < -1.0)):
         assert (h[rows] > 0.02).any(axis=0).mean() > 0.3 and h[rows].max() > 0.03, \
             f"{t.name}: no obstacle 1.0-1.35 m to the {side} of the centre line"
-    assert FAMILY_HALF_WIDTH >= 1.5 * TRAINING_HALF_WIDTH * 2
+    assert FAMILY_HALF_WIDTH >= 1.5, "the way round the end must turn 1.2 rad or more"
 
 
 @pytest.mark.parametrize("kind", FAMILY_KINDS)

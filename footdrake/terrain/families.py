@@ -119,23 +119,26 @@ def _gen_stepfield(rng: np.random.Generator, h: float,
     return (), f"a step field of {r * 100:.1f} cm cells", hm
 
 
+def _rock(rng: np.random.Generator, h: float, y_lo: float, y_hi: float, side: float = 1.0,
+          top: float | None = None) -> Box:
+    """A block 8-22 cm wide within x in [X_FIRST, X_LAST] and y in side * [y_lo, y_hi], its
+    top ``top`` or drawn from 40 % of ``h`` up to ``h``."""
+    sx, sy = rng.uniform(0.08, 0.22, size=2)
+    cx = rng.uniform(X_FIRST + sx / 2, X_LAST - sx / 2)
+    cy = side * rng.uniform(y_lo + sy / 2, y_hi - sy / 2)
+    if top is None:
+        top = float(round_mm(rng.uniform(0.4 * h, h)))
+    return slab(cx - sx / 2, cx + sx / 2, cy - sy / 2, cy + sy / 2, top)
+
+
 def _gen_rocks(rng: np.random.Generator, h: float, w: float) -> tuple[tuple[Box, ...], str]:
-    boxes = []
     n = int(rng.integers(6, 13))
-    for i in range(n):
-        sx, sy = rng.uniform(0.08, 0.22, size=2)
-        cx = rng.uniform(X_FIRST + sx / 2, X_LAST - sx / 2)
-        cy = rng.uniform(-TRAINING_HALF_WIDTH + sy / 2, TRAINING_HALF_WIDTH - sy / 2)
-        top = h if i == 0 else float(round_mm(rng.uniform(0.4 * h, h)))
-        boxes.append(slab(cx - sx / 2, cx + sx / 2, cy - sy / 2, cy + sy / 2, top))
+    boxes = [_rock(rng, h, -TRAINING_HALF_WIDTH, TRAINING_HALF_WIDTH, top=h if i == 0 else None)
+             for i in range(n)]
     # As many again per 1 m of width on either side, drawn after the inner blocks.
     n_outer = int(round(n * (w - TRAINING_HALF_WIDTH) / (2 * TRAINING_HALF_WIDTH))) * 2
-    for i in range(n_outer):
-        sx, sy = rng.uniform(0.08, 0.22, size=2)
-        cx = rng.uniform(X_FIRST + sx / 2, X_LAST - sx / 2)
-        cy = (1 if i % 2 else -1) * rng.uniform(TRAINING_HALF_WIDTH + sy / 2, w - sy / 2)
-        top = float(round_mm(rng.uniform(0.4 * h, h)))
-        boxes.append(slab(cx - sx / 2, cx + sx / 2, cy - sy / 2, cy + sy / 2, top))
+    boxes += [_rock(rng, h, TRAINING_HALF_WIDTH, w, side=1 if i % 2 else -1)
+              for i in range(n_outer)]
     return tuple(boxes), f"{len(boxes)} scattered blocks"
 
 
